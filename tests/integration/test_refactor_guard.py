@@ -1,0 +1,45 @@
+"""Refactor guard: seeded flights give the summaries recorded before the code was restructured.
+
+``tests/data/refactor_guard.json`` was written by flying each case with the code as it stood before
+the "one way to do each thing" refactor. A pure refactor must reproduce every number (the flights are
+deterministic per seed); a deliberate behaviour change updates the file in the same commit and says so.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from cgsim.paths import shared_maps_dir
+from cgsim.run.flight import FlightRequest, fly
+
+GUARD = json.loads((Path(__file__).parents[1] / "data" / "refactor_guard.json").read_text())
+VOLATILE = {"wall_time_s", "real_time_factor"}
+SHARED_WORLDS = {"berlin_crop"}
+
+
+def _request(case: dict) -> FlightRequest:
+    return FlightRequest(log_path="", **case)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("entry", GUARD, ids=lambda e: "-".join(str(v) for v in e["case"].values()))
+def test_flight_summary_unchanged(entry: dict) -> None:
+    case = entry["case"]
+    if case["world"] in SHARED_WORLDS and not shared_maps_dir().is_dir():
+        pytest.skip(f"{case['world']} needs the shared maps folder {shared_maps_dir()} (absent)")
+    result, _ = fly(_request(case))
+    got = {k: v for k, v in result.summary().items() if k not in VOLATILE}
+    want = entry["summary"]
+    assert set(got) >= set(want) - {"reason"}
+    for key, expected in want.items():
+        if key == "reason":
+            continue
+        value = got[key]
+        if isinstance(expected, float) and isinstance(value, float):
+            assert math.isclose(value, expected, rel_tol=1e-6, abs_tol=1e-4), (key, value, expected)
+        else:
+            assert value == expected, (key, value, expected)
