@@ -27,6 +27,7 @@ TARGET_REAL_TIME_FACTOR = 1.0
 
 def _flight(planner: str) -> dict[str, Any]:
     from cgsim.planning import ItbrGuidance, load_planner_config
+    from cgsim.planning.cg_provider import ContextGenerativeProvider
     from cgsim.run.episode import EpisodeConfig, run_episode
     from cgsim.world.presets import load_world
 
@@ -36,7 +37,7 @@ def _flight(planner: str) -> dict[str, Any]:
     result = run_episode(world, guidance, EpisodeConfig(seed=SEED), planner_name=planner)
     cpu_s = time.process_time() - cpu0
     provider = guidance.provider
-    n_pred = int(getattr(provider, "n_predictions", 0))
+    cg = provider if isinstance(provider, ContextGenerativeProvider) else None
     return {
         "outcome": result.outcome.value,
         "flight_time_s": result.flight_time_s,
@@ -44,10 +45,8 @@ def _flight(planner: str) -> dict[str, Any]:
         "cpu_s": cpu_s,
         "real_time_factor": result.flight_time_s / max(result.wall_time_s, 1e-9),
         "planner_s": guidance.stats.total_time_s,
-        "n_predictions": n_pred,
-        "prediction_s_mean": (
-            float(getattr(provider, "prediction_time_s", 0.0)) / n_pred if n_pred else 0.0
-        ),
+        "n_predictions": cg.n_predictions if cg else 0,
+        "prediction_s_mean": cg.mean_prediction_time_s() if cg else 0.0,
         "path_length_m": result.path_length_m,
     }
 

@@ -21,16 +21,16 @@ import time
 
 import numpy as np
 
-from cgsim.control.state import DroneState
 from cgsim.errors import CgsimError
 from cgsim.mapping.context import ContextMap
-from cgsim.mapping.observation import Beams2D, Observation
+from cgsim.mapping.observation import Observation
 from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.config import load_planner_config
 from cgsim.planning.itbr import ItbrGuidance
 from cgsim.planning.providers import OracleProvider
 from cgsim.planning.reward import EvaluationMap
 from cgsim.planning.rrt import GridPlanner
+from cgsim.types import Beams2D, DroneState
 from cgsim.world.spec import World
 
 TARGET_ITBR_MS = 2.0

@@ -1,8 +1,8 @@
 """Simulator speed: steps/s of physics alone and physics + SE(3) controller at 500 Hz.
 
-Scenes: the empty scene (models/crazyflie/scene.xml) and the default world (preset ``dead_end``,
-or a generated dead-end map when the presets are not available). Each figure is the median over
-``repeats`` runs of ``STEPS`` steps of hover at the start (one core, no threads).
+Scenes: the empty scene (models/crazyflie/scene.xml) and the default world (preset ``dead_end``).
+Each figure is the median over ``repeats`` runs of ``STEPS`` steps of hover at the start (one
+core, no threads).
 """
 
 from __future__ import annotations
@@ -15,28 +15,15 @@ import numpy as np
 
 from cgsim.control.reference import figure_eight
 from cgsim.control.se3 import Se3Controller
-from cgsim.control.state import Setpoint
 from cgsim.sim.drone import DroneSim
 from cgsim.sim.scene import build_model
-from cgsim.world.spec import World
+from cgsim.types import Setpoint
+from cgsim.world.presets import load_world
 
 STEPS = 20_000  # 40 s of flight at 500 Hz
 TARGET_STEPS_PER_S = 25_000
 """Physics + controller target (50x real time at 500 Hz)."""
 NOISE_N = 0.002
-
-
-def default_world() -> World:
-    """The ``dead_end`` preset, or the same family generated here if presets are not written."""
-    try:
-        from cgsim.world.presets import load_world
-    except ModuleNotFoundError:
-        from cgsim.world.generators import dead_end_endpoints, generate
-
-        start, goal = dead_end_endpoints()
-        return World("dead_end(generated, seed 0)", generate("dead_end", 0), tuple(start),
-                     tuple(goal), family="dead_end")
-    return load_world("dead_end")
 
 
 def _rate(fn, n: int, repeats: int) -> float:
@@ -104,7 +91,7 @@ def _measure_scene(model: mujoco.MjModel, start_w: np.ndarray, repeats: int) -> 
 
 def run(repeats: int = 5) -> dict:
     """JSON-ready medians over ``repeats`` runs (see module docstring)."""
-    world = default_world()
+    world = load_world("dead_end")
     empty = build_model()
     world_model = build_model(world)
     return {

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from cgsim.commands.fly import add_map_file_args, parse_xy
+
 
 def add_server_args(p: argparse.ArgumentParser) -> None:
     """--host/--port/--no-block/--timeout, shared by `view` and `replay`."""
@@ -28,15 +30,24 @@ def serve(viewer, args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="view a world in the browser (viser)")
-    p.add_argument("world", help="world preset name or path to a world TOML")
+    p.add_argument(
+        "world", help="world preset name, world TOML, or map file (.map/.yaml/.png/.npy)"
+    )
+    add_map_file_args(p)
     add_server_args(p)
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from cgsim.run.flight import FlightRequest, resolve_world
     from cgsim.viz.server import ViewerConfig
     from cgsim.viz.world_view import WorldViewer
-    from cgsim.world.presets import load_world
 
-    world = load_world(args.world)
+    request = FlightRequest(
+        world=args.world,
+        resolution_m=args.resolution,
+        start_xy=parse_xy(args.start, "start"),
+        goal_xy=parse_xy(args.goal, "goal"),
+    )
+    world = resolve_world(request)
     return serve(WorldViewer(world, ViewerConfig(host=args.host, port=args.port)), args)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cgsim.control.state import VehicleParams
 from cgsim.errors import ConfigError
+from cgsim.types import VehicleParams
 
 
 class Mixer:

@@ -19,8 +19,8 @@ from typing import Protocol
 
 import numpy as np
 
-from cgsim.control.state import DroneState, Setpoint
 from cgsim.errors import ConfigError
+from cgsim.types import NO_OUTPUT, DroneState, GuidanceOutput, Setpoint
 
 
 class Trajectory(Protocol):
@@ -271,8 +271,9 @@ class ScriptedGuidance:
     def reset(self, world: object, rng: np.random.Generator) -> None:
         """Nothing to plan: the trajectory is fixed."""
 
-    def update(self, t_s: float, state: DroneState, observation: object) -> None:
-        """Nothing to replan."""
+    def update(self, t_s: float, state: DroneState, observation: object) -> GuidanceOutput:
+        """Nothing to replan, predict or believe."""
+        return NO_OUTPUT
 
     def setpoint(self, t_s: float) -> Setpoint:
         return self.trajectory.sample(t_s)

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cgsim.control.mixer import Mixer
-from cgsim.control.state import DroneState, Setpoint, VehicleParams
 from cgsim.errors import ConfigError
+from cgsim.types import DroneState, Setpoint, VehicleParams
 
 
 @dataclass(frozen=True)

@@ -11,12 +11,10 @@ from typing import Any
 
 _EXPORTS = {
     "SweepConfig": "config",
-    "WorldEntry": "config",
     "load_sweep_config": "config",
     "list_studies": "config",
     "EpisodeSpec": "episodes",
     "plan_episodes": "episodes",
-    "build_world": "episodes",
     "SweepOptions": "runner",
     "SweepSummary": "runner",
     "run_sweep": "runner",

@@ -20,7 +20,7 @@ def planner_sort_key(name: str) -> tuple[int, str]:
 
 def row_family(row: dict[str, Any]) -> str:
     config = row.get("config", {})
-    return config.get("family") or config.get("world_entry", {}).get("family") or "unknown"
+    return config.get("family") or config.get("world_spec", {}).get("family") or "unknown"
 
 
 def row_planner(row: dict[str, Any]) -> str:

@@ -1,19 +1,24 @@
 """Sweep configs: a TOML study file parsed into typed dataclasses, checked field by field.
 
-A study is the grid worlds x planners x seeds x initial-context fractions. This module checks what
-can be checked from the file alone (types, unknown keys, empty grids, ranges); whether a world or a
-planner exists is checked against the registries at run time (:mod:`cgsim.experiments.episodes`).
+A study is the grid worlds x planners x seeds x initial-context fractions. Its ``[[worlds]]``
+entries are world specs (:class:`~cgsim.world.schema.WorldSpec`, the schema of ``worlds/*.toml``),
+or references to presets by name, glob or TOML path that may override ``name``, ``family``,
+``description`` and ``time_limit_s``. Every world is resolved to its spec here; whether a planner
+exists, and whether each world builds, is checked at plan time (:mod:`cgsim.experiments.episodes`).
 """
 
 from __future__ import annotations
 
-import tomllib
+import dataclasses
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from cgsim.errors import ConfigError
+from cgsim.tables import from_table, read_toml, setting
+from cgsim.world.presets import match_presets, preset_names, world_spec
+from cgsim.world.schema import WorldSpec, spec_from_table
 
 STUDIES_PACKAGE = "cgsim.experiments.studies"
 
@@ -28,68 +33,19 @@ STUDY_KEYS = {
     "worlds",
     "time_limit_s",
 }
-WORLD_KEYS = {
-    "name",
-    "preset",
-    "map",
-    "crop",
-    "resolution_m",
-    "start",
-    "goal",
-    "family",
-    "time_limit_s",
-    "altitude_m",
-    "obstacle_height_m",
-    "description",
-}
+GLOB_CHARS = "*?["
 
 
 @dataclass(frozen=True)
-class WorldEntry:
-    """One world of a sweep: a preset (name, glob or world TOML) or a map file with a crop.
+class PresetEntry:
+    """A ``[[worlds]]`` entry naming a preset (name, glob or world TOML) and what it overrides."""
 
-    Map-file entries: ``crop = [ix0, iy0, w, h]`` in cells of the loaded map in the package frame
-    (``ix0`` counted from the west edge, ``iy0`` from the SOUTH edge, row 0 = south); ``start`` and
-    ``goal`` are metres in the cropped map's frame (origin at its south-west corner).
-    """
-
-    name: str
-    """Unique id within the sweep (episode keys and reports use it)."""
-    preset: str | None = None
-    map: str | None = None
-    """Map file; ``shared:REL`` means ``shared_maps_dir() / REL``; relative paths are relative
-    to the study file."""
-    crop: tuple[int, int, int, int] | None = None
-    resolution_m: float | None = None
-    start: tuple[float, float] | None = None
-    goal: tuple[float, float] | None = None
+    preset: str
+    name: str | None = None
+    """Not with a glob (each match keeps its preset name)."""
     family: str | None = None
-    time_limit_s: float | None = None
-    altitude_m: float = 1.0
-    obstacle_height_m: float = 2.0
-    description: str = ""
-    source: str = ""
-    """The study file (for messages)."""
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"name": self.name}
-        for key in (
-            "preset",
-            "map",
-            "crop",
-            "resolution_m",
-            "start",
-            "goal",
-            "family",
-            "time_limit_s",
-        ):
-            value = getattr(self, key)
-            if value is not None:
-                out[key] = list(value) if isinstance(value, tuple) else value
-        if self.map is not None:
-            out["altitude_m"] = self.altitude_m
-            out["obstacle_height_m"] = self.obstacle_height_m
-        return out
+    description: str | None = None
+    time_limit_s: float | None = setting(None, gt=0)
 
 
 @dataclass
@@ -99,7 +55,8 @@ class SweepConfig:
     name: str
     source: str
     """The TOML file it came from."""
-    worlds: list[WorldEntry]
+    worlds: list[WorldSpec]
+    """Every world of the grid, globs expanded, the study's time limit applied."""
     planners: list[str]
     seeds: list[int]
     initial_context: list[float] = field(default_factory=lambda: [0.0])
@@ -107,19 +64,12 @@ class SweepConfig:
     logs: bool = False
     """Write one MCAP log per episode (the CLI's --logs/--no-logs overrides)."""
     time_limit_s: float | None = None
-    """Overrides every world's time limit when set."""
+    """The time limit of every world that sets none of its own."""
     description: str = ""
 
     @property
-    def n_episodes_upper(self) -> int:
-        """Episodes before glob expansion of world presets."""
+    def n_episodes(self) -> int:
         return len(self.worlds) * len(self.planners) * len(self.seeds) * len(self.initial_context)
-
-
-def entry_from_dict(data: dict[str, Any], source: str = "") -> WorldEntry:
-    """Inverse of :meth:`WorldEntry.to_dict` (rows store entries; reports rebuild their worlds)."""
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-    return WorldEntry(**values, source=source)
 
 
 def list_studies() -> list[str]:
@@ -147,11 +97,7 @@ def study_path(name_or_path: str | Path) -> Path:
 def load_sweep_config(name_or_path: str | Path) -> SweepConfig:
     """Parse a study (shipped name or TOML path); any bad field raises ConfigError naming it."""
     path = study_path(name_or_path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return parse_sweep_config(data, str(path))
+    return parse_sweep_config(read_toml(path, "study"), str(path))
 
 
 def parse_sweep_config(data: dict[str, Any], source: str) -> SweepConfig:
@@ -164,11 +110,8 @@ def parse_sweep_config(data: dict[str, Any], source: str) -> SweepConfig:
             f"{source}: field 'worlds' must be an array of tables ([[worlds]]), "
             f"got {type(worlds_raw).__name__}"
         )
-    worlds = [_parse_world(w, source, f"worlds[{i}]") for i, w in enumerate(worlds_raw)]
-    names = [w.name for w in worlds]
-    dupes = sorted({n for n in names if names.count(n) > 1})
-    if dupes:
-        raise ConfigError(f"{source}: field 'worlds': duplicate world name(s) {dupes}; set 'name'")
+    time_limit_s = _positive(data, "time_limit_s", source, "")
+    worlds = _parse_worlds(worlds_raw, source, time_limit_s)
     planners = _str_list(data, "planners", source)
     seeds = _seeds(data.get("seeds", 1), source)
     fractions = _fractions(data.get("initial_context", [0.0]), source)
@@ -181,7 +124,7 @@ def parse_sweep_config(data: dict[str, Any], source: str) -> SweepConfig:
         initial_context=fractions,
         sensor=_typed(data, "sensor", str, source, "", default="planar_360"),
         logs=_typed(data, "logs", bool, source, "", default=False),
-        time_limit_s=_positive(data, "time_limit_s", source, ""),
+        time_limit_s=time_limit_s,
         description=_typed(data, "description", str, source, "", default=""),
     )
     for label, grid in (
@@ -195,63 +138,77 @@ def parse_sweep_config(data: dict[str, Any], source: str) -> SweepConfig:
     return config
 
 
-def _parse_world(raw: dict[str, Any], source: str, where: str) -> WorldEntry:
-    _no_unknown(raw, WORLD_KEYS, source, where)
-    preset = _typed(raw, "preset", str, source, where)
-    map_file = _typed(raw, "map", str, source, where)
-    if (preset is None) == (map_file is None):
+# --- worlds ---------------------------------------------------------------------------------------
+def _parse_worlds(
+    entries: list[dict[str, Any]], source: str, time_limit_s: float | None
+) -> list[WorldSpec]:
+    """Each entry's specs; explicit names must be unique, a glob's repeats of them are dropped."""
+    explicit: list[WorldSpec] = []
+    from_globs: list[WorldSpec] = []
+    order: list[tuple[bool, WorldSpec]] = []
+    for i, raw in enumerate(entries):
+        where = f"worlds[{i}]"
+        if "preset" in raw:
+            specs, globbed = _preset_entry(raw, source, where)
+        else:
+            specs, globbed = [spec_from_table(raw, source, where, source=source)], False
+        (from_globs if globbed else explicit).extend(specs)
+        order.extend((globbed, s) for s in specs)
+    names = [w.name for w in explicit]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise ConfigError(f"{source}: field 'worlds': duplicate world name(s) {dupes}; set 'name'")
+    seen: set[str] = set()
+    out = []
+    for globbed, spec in order:
+        if globbed and (spec.name in seen or spec.name in names):
+            continue
+        seen.add(spec.name)
+        if spec.time_limit_s is None and time_limit_s is not None:
+            spec = dataclasses.replace(spec, time_limit_s=time_limit_s)
+        out.append(spec)
+    return out
+
+
+def _preset_entry(raw: dict[str, Any], source: str, where: str) -> tuple[list[WorldSpec], bool]:
+    known = {f.name for f in dataclasses.fields(PresetEntry)}
+    extra = sorted(set(raw) - known)
+    if extra:
         raise ConfigError(
-            f"{source}: {where}: give exactly one of 'preset' or 'map', got "
-            f"preset={preset!r}, map={map_file!r}"
+            f"{source}: {where}: field(s) {extra} cannot be set beside 'preset' "
+            f"(a preset entry may override {sorted(known - {'preset'})})"
         )
-    name = _typed(raw, "name", str, source, where, default=preset or Path(map_file or "").stem)
-    if map_file is None:
-        extra = sorted(
-            set(raw) & {"crop", "resolution_m", "start", "goal", "altitude_m", "obstacle_height_m"}
-        )
-        if extra:
-            raise ConfigError(f"{source}: {where}: field(s) {extra} only apply to 'map' entries")
-        return WorldEntry(
-            name=name,
-            preset=preset,
-            family=_typed(raw, "family", str, source, where),
-            time_limit_s=_positive(raw, "time_limit_s", source, where),
-            description=_typed(raw, "description", str, source, where, default=""),
-            source=source,
-        )
-    crop = raw.get("crop")
-    if crop is not None:
-        if (
-            not isinstance(crop, list)
-            or len(crop) != 4
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in crop)
-            or crop[0] < 0
-            or crop[1] < 0
-            or crop[2] < 1
-            or crop[3] < 1
-        ):
+    entry = from_table(PresetEntry, raw, source, where)
+    globbed = any(c in entry.preset for c in GLOB_CHARS)
+    if globbed:
+        if entry.name is not None:
+            raise ConfigError(f"{source}: {where}: a glob preset entry cannot set 'name'")
+        names = match_presets(entry.preset)
+        if not names:
             raise ConfigError(
-                f"{source}: {where}.crop must be [ix0, iy0, width, height] "
-                f"(integers, cells, width/height >= 1), got {crop!r}"
+                f"{source}: {where}.preset: pattern {entry.preset!r} matches no world preset "
+                f"(known: {', '.join(preset_names())})"
             )
-        crop = tuple(crop)
-    resolution = _positive(raw, "resolution_m", source, where)
-    if resolution is None:
-        raise ConfigError(f"{source}: {where}: a 'map' entry needs resolution_m (m/cell)")
-    return WorldEntry(
-        name=name,
-        map=map_file,
-        crop=crop,
-        resolution_m=resolution,
-        start=_xy(raw, "start", source, where),
-        goal=_xy(raw, "goal", source, where),
-        family=_typed(raw, "family", str, source, where, default="real"),
-        time_limit_s=_positive(raw, "time_limit_s", source, where),
-        altitude_m=_positive(raw, "altitude_m", source, where) or 1.0,
-        obstacle_height_m=_positive(raw, "obstacle_height_m", source, where) or 2.0,
-        description=_typed(raw, "description", str, source, where, default=""),
-        source=source,
-    )
+        refs: list[str | Path] = list(names)
+    else:
+        ref: str | Path = entry.preset
+        if entry.preset.endswith(".toml") and not Path(entry.preset).is_absolute():
+            beside = Path(source).parent / entry.preset
+            ref = beside if beside.exists() else Path(entry.preset)
+        refs = [ref]
+    specs = []
+    for ref in refs:
+        try:
+            spec = world_spec(ref)
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {where}.preset: {exc}") from None
+        changes = {
+            k: getattr(entry, k)
+            for k in ("name", "family", "description", "time_limit_s")
+            if getattr(entry, k) is not None
+        }
+        specs.append(dataclasses.replace(spec, **changes))
+    return specs, globbed
 
 
 # --- field helpers --------------------------------------------------------------------------------
@@ -287,19 +244,6 @@ def _positive(raw: dict[str, Any], key: str, source: str, where: str) -> float |
             f"{source}: field {_label(where, key)!r} must be a number > 0, got {value!r}"
         )
     return float(value)
-
-
-def _xy(raw: dict[str, Any], key: str, source: str, where: str) -> tuple[float, float]:
-    value = raw.get(key)
-    if (
-        not isinstance(value, list)
-        or len(value) != 2
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-    ):
-        raise ConfigError(
-            f"{source}: field {_label(where, key)!r} must be [x, y] in metres, got {value!r}"
-        )
-    return float(value[0]), float(value[1])
 
 
 def _str_list(data: dict[str, Any], key: str, source: str) -> list[str]:

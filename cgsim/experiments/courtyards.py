@@ -3,7 +3,8 @@
 A courtyard cell is a reachable free cell that sees walls within ``reach_m`` in most directions,
 with the open directions forming one arc (the mouth). The start is placed outside the mouth, the
 goal behind the back wall, so the straight line start -> goal runs into the U and the real path
-must go round it. Run ``python -m cgsim.experiments.courtyards MAP`` to print TOML entries.
+must go round it. Run ``python -m cgsim.experiments.courtyards MAP`` to print TOML entries (the
+map is read with the world loaders at its family's scale, :mod:`cgsim.world.scales`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ import numpy as np
 from scipy import ndimage
 
 from cgsim.run.metrics import shortest_path_length_m
+from cgsim.world.build import read_map
 from cgsim.world.grid import OccupancyMap
+from cgsim.world.schema import MapSpec
 
 
 @dataclass(frozen=True)
@@ -30,7 +33,8 @@ class CourtyardSearch:
     """Rays (of ``n_rays``) that must hit a wall within ``reach_m``."""
     max_open_rays: int = 5
     """Widest mouth, in rays (5 of 16 = 112 deg)."""
-    stride_cells: int = 3
+    stride_m: float = 0.6
+    """Spacing of the candidate courtyard cells."""
     min_clearance_m: float = 0.8
     """Clearance of the courtyard cell, the start and the goal."""
     standoff_m: float = 6.0
@@ -41,7 +45,8 @@ class CourtyardSearch:
     """The margin grows by this (up to twice) while the crop lengthens the route round the U."""
     edge_clearance_m: float = 1.0
     """Routes are planned this far off the crop edges (the flown world walls them)."""
-    max_crop_cells: int = 240
+    max_crop_m: float = 48.0
+    """Largest crop side."""
     min_detour: float = 1.4
     """Shortest path / straight distance needed to count as a dead end."""
     path_clearance_m: float = 0.3
@@ -60,12 +65,16 @@ class Courtyard:
     detour: float
     """Shortest path length / straight-line distance."""
 
-    def toml(self, name: str, map_ref: str, resolution_m: float) -> str:
+    def toml(self, name: str, map_ref: str, resolution_m: float | None = None) -> str:
+        """A study's ``[[worlds]]`` entry (the world schema); ``resolution_m`` None: the map
+        family's scale."""
+        res = "" if resolution_m is None else f", resolution_m = {resolution_m}"
         return (
-            f'[[worlds]]\nname = "{name}"\nmap = "{map_ref}"\nresolution_m = {resolution_m}\n'
-            f"crop = {list(self.crop)}\nstart = [{self.start_xy[0]:.2f}, {self.start_xy[1]:.2f}]\n"
-            f'goal = [{self.goal_xy[0]:.2f}, {self.goal_xy[1]:.2f}]\nfamily = "courtyard"\n'
+            f'[[worlds]]\nname = "{name}"\nfamily = "courtyard"\n'
             f'description = "U-shaped courtyard, detour x{self.detour:.2f}"\n'
+            f"start = [{self.start_xy[0]:.2f}, {self.start_xy[1]:.2f}]\n"
+            f"goal = [{self.goal_xy[0]:.2f}, {self.goal_xy[1]:.2f}]\n"
+            f'map = {{ file = "{map_ref}", crop = {list(self.crop)}{res} }}\n'
         )
 
 
@@ -119,7 +128,8 @@ def find_courtyards(
     clearance_m = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * res
     ok = main & (clearance_m >= s.min_clearance_m)
     iy, ix = np.nonzero(ok)
-    keep = (iy % s.stride_cells == 0) & (ix % s.stride_cells == 0)
+    stride = max(1, round(s.stride_m / res))
+    keep = (iy % stride == 0) & (ix % stride == 0)
     cells = np.stack([ix[keep], iy[keep]], axis=1)
     reach = int(round(s.reach_m / res))
     hits = np.concatenate(
@@ -140,7 +150,7 @@ def find_courtyards(
         if not _one_arc(open_rays) or open_rays.sum() > s.max_open_rays:
             continue
         cell = cells[k]
-        if any(np.abs(cell - t).max() < s.max_crop_cells // 2 for t in taken):
+        if any(np.abs(cell - t).max() * res < s.max_crop_m / 2 for t in taken):
             continue
         mouth = np.array([np.cos(angles[open_rays]).sum(), np.sin(angles[open_rays]).sum()])
         mouth /= np.linalg.norm(mouth)
@@ -211,7 +221,7 @@ def _place(
         return None
     for margin in s.margin_m + s.margin_step_m * np.arange(3):
         lo, size = _window(world_map, pts, margin)
-        if (size > s.max_crop_cells).any():
+        if (size * res > s.max_crop_m + 1e-9).any():
             return None
         path = _route_m(world_map, pts, margin, s)
         if path <= 1.05 * reference:
@@ -274,15 +284,17 @@ def _route_m(
 
 
 def main(argv: list[str] | None = None) -> int:
-    from cgsim.experiments.episodes import _load_map_file, resolve_path
-
     p = argparse.ArgumentParser(description="print sweep world entries for U-shaped courtyards")
     p.add_argument("map", help='map file, or "shared:movingai/Berlin_0_1024.map"')
-    p.add_argument("--resolution", type=float, default=0.2, help="metres per cell")
+    p.add_argument(
+        "--resolution",
+        type=float,
+        help="metres per cell (default: the map family's scale, Berlin 0.1; world/scales.py)",
+    )
     p.add_argument("--limit", type=int, default=10)
     p.add_argument("--prefix", default="berlin_court")
     args = p.parse_args(argv)
-    world_map = _load_map_file(resolve_path(args.map, ""), args.resolution)
+    world_map = read_map(MapSpec(file=args.map, resolution_m=args.resolution))
     for i, court in enumerate(find_courtyards_multi(world_map, limit=args.limit)):
         print(court.toml(f"{args.prefix}_{i}", args.map, args.resolution))
     return 0

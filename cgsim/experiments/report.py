@@ -72,9 +72,9 @@ def render_errors(rows: list[dict[str, Any]], limit: int = 20) -> str:
 
 
 def _worlds_for_paths(rows: list[dict[str, Any]], limit: int) -> dict[str, Any]:
-    """Rebuild up to ``limit`` worlds (one per family first) from the entries stored in rows."""
-    from cgsim.experiments.config import entry_from_dict
-    from cgsim.experiments.episodes import build_world
+    """Rebuild up to ``limit`` worlds (one per family first) from the specs stored in rows."""
+    from cgsim.world.build import build_world
+    from cgsim.world.schema import spec_from_table
 
     chosen: dict[str, dict[str, Any]] = {}
     for pass_no in (0, 1):
@@ -90,8 +90,9 @@ def _worlds_for_paths(rows: list[dict[str, Any]], limit: int) -> dict[str, Any]:
     for name, r in chosen.items():
         cfg = r["config"]
         try:
-            entry = entry_from_dict(cfg["world_entry"], cfg.get("study_file", ""))
-            maps[name] = build_world(entry, cfg.get("time_limit_s"))
+            source = cfg.get("world_source", "")
+            spec = spec_from_table(cfg["world_spec"], source or "results", source=source)
+            maps[name] = build_world(spec)
         except Exception:  # a map no longer present: that figure is skipped
             continue
     return maps

@@ -126,21 +126,19 @@ def run_episode_row(spec) -> dict[str, Any]:
 
 
 def _fly(spec):
-    """Fly the episode of a sweep entry (its World is built here: crops, overrides)."""
-    from cgsim.experiments.episodes import build_world
+    """Fly the episode of a sweep entry (its World is built here, from its spec)."""
     from cgsim.run.episode import EpisodeConfig
     from cgsim.run.flight import FlightRequest, fly
+    from cgsim.world.build import build_world
 
-    world = build_world(spec.world, spec.time_limit_s)
+    world = build_world(spec.world)
     request = FlightRequest(
         world=world,
         planner=spec.planner,
         seed=spec.seed,
         log_path=spec.log_path or "",
         episode=EpisodeConfig(
-            seed=spec.seed,
-            sensor=spec.sensor,
-            initial_context_fraction=spec.initial_context_fraction,
+            sensor=spec.sensor, initial_context_fraction=spec.initial_context_fraction
         ),
         meta={"sweep_key": spec.key},
     )

@@ -16,7 +16,7 @@ from cgsim.mapping.traverse import beam_cells
 from cgsim.world.grid import OccupancyMap
 
 if TYPE_CHECKING:
-    from cgsim.mapping.observation import Beams2D
+    from cgsim.types import Beams2D
 
 UNKNOWN = np.int8(-1)
 FREE = np.int8(0)

@@ -4,22 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from cgsim.mapping.context import ContextMap
-
-
-@dataclass
-class Beams2D:
-    """One scan projected to the map plane."""
-
-    origin_xy: np.ndarray  # (2,) world, m
-    end_xy: np.ndarray  # (N, 2) world, m: hit point, or max-range point when no hit
-    hit: np.ndarray  # (N,) bool
-
-    @classmethod
-    def empty(cls, origin_xy: np.ndarray) -> Beams2D:
-        return cls(np.asarray(origin_xy, float), np.zeros((0, 2)), np.zeros(0, bool))
+from cgsim.types import Beams2D
 
 
 @dataclass

@@ -169,8 +169,8 @@ def _optimise(
     # inlined here because it runs max_iterations times per replan.
     d2 = np.zeros((max(n - 2, 0), n))
     if n >= 3:
-        k = np.arange(n - 2)
-        d2[k, k], d2[k, k + 1], d2[k, k + 2] = 1.0, -2.0, 1.0
+        rows = np.arange(n - 2)
+        d2[rows, rows], d2[rows, rows + 1], d2[rows, rows + 2] = 1.0, -2.0, 1.0
     quad = 2 * cfg.fidelity_weight * np.eye(n) + (2 * cfg.smoothness_weight / ds2) * (d2.T @ d2)
     quad_free = step * quad[idx]  # (m, n)
     offset_free = step * 2 * cfg.fidelity_weight * ctrl0[idx]  # (m, 2)
@@ -269,10 +269,10 @@ def time_parametrise(
     t = np.concatenate([[0.0], np.cumsum(dt_seg)])
     t_query = dt_s * np.arange(1, n_steps + 1)
     # constant acceleration within each segment (exact for the profile's v^2-linear pieces)
-    i = np.clip(np.searchsorted(t, t_query, side="right") - 1, 0, len(seg) - 1)
-    tau = np.minimum(t_query - t[i], dt_seg[i])
-    acc = (v[i + 1] ** 2 - v[i] ** 2) / np.maximum(2 * seg[i], 1e-12)
-    s_query = np.minimum(s[i] + v[i] * tau + 0.5 * acc * tau**2, s[i + 1])
+    seg_i = np.clip(np.searchsorted(t, t_query, side="right") - 1, 0, len(seg) - 1)
+    tau = np.minimum(t_query - t[seg_i], dt_seg[seg_i])
+    acc = (v[seg_i + 1] ** 2 - v[seg_i] ** 2) / np.maximum(2 * seg[seg_i], 1e-12)
+    s_query = np.minimum(s[seg_i] + v[seg_i] * tau + 0.5 * acc * tau**2, s[seg_i + 1])
     s_query = np.where(t_query >= t[-1], s[-1], s_query)  # holds the end after arrival
     pos = np.stack([np.interp(s_query, s, c[:, 0]), np.interp(s_query, s, c[:, 1])], axis=1)
     return pos, s_query

@@ -22,7 +22,7 @@ refreshed. Planning never imports MuJoCo; torch loads only with the diffusion pr
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,7 @@ from cgsim.mapping.observation import Observation
 from cgsim.planning.maps import PlanningMap
 from cgsim.predict import make_predictor, predictor_names
 from cgsim.predict.base import MapPredictor, Region
+from cgsim.tables import Checked, from_table, setting
 from cgsim.world.spec import World
 
 _PREDICTORS: dict[tuple[str, tuple], MapPredictor] = {}
@@ -40,64 +41,34 @@ _PREDICTORS: dict[tuple[str, tuple], MapPredictor] = {}
 
 
 @dataclass
-class CgProviderConfig:
+class CgProviderConfig(Checked):
     """The ``[provider_options]`` of a ``cg`` planner preset."""
 
-    predictor: str = "diffusion"
+    where = "cg planner"
+    prefix = "provider_options"
+
+    predictor: str = setting("diffusion", choices=tuple(predictor_names()))
     """Map predictor name (``cgsim.predict.make_predictor``)."""
     predictor_options: dict[str, Any] = field(default_factory=dict)
     """Keyword arguments of the predictor (e.g. ``path`` of a diffusion checkpoint)."""
-    k: int = 4
+    k: int = setting(4, ge=1)
     """Samples per prediction (their agreement is the reliability of predicted cells)."""
-    repredict_area_m2: float = 6.0
+    repredict_area_m2: float = setting(6.0, ge=0)
     """Predict again once the explored area has grown by this much since the last prediction."""
-    repredict_period_s: float = 1.0
+    repredict_period_s: float = setting(1.0, gt=0)
     """... or once this much flight time has passed since it."""
-    window_cells: int = 64
+    window_cells: int = setting(64, ge=8)
     """Side of each predicted window, cells (the diffusion model's tile)."""
-    n_windows: int = 1
+    n_windows: int = setting(1, choices=(1, 2))
     """Windows per prediction: 1 (around the drone, towards the goal) or 2 (plus one further on)."""
-    behind_fraction: float = 0.25
+    behind_fraction: float = setting(0.25, ge=0, le=0.5)
     """Where the drone sits in its window along the goal direction (0 = back edge, 0.5 = centre)."""
-    confidence_threshold: float = 0.5
+    confidence_threshold: float = setting(0.5, gt=0, le=1)
     """A predicted cell is an obstacle when its occupancy probability is at least this."""
-    reliability_max: float = 0.45
+    reliability_max: float = setting(0.45, ge=0, le=1)
     """Cap on the reliability of predicted cells (< 0.5: never a certain obstacle)."""
     seed: int = 0
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
-
-    def __post_init__(self) -> None:
-        where = "planner provider_options (cg)"
-        if self.predictor not in predictor_names():
-            raise ConfigError(
-                f"{where}: predictor = {self.predictor!r} is unknown; known: {predictor_names()}"
-            )
-        if not isinstance(self.predictor_options, dict):
-            raise ConfigError(f"{where}: predictor_options must be a table, got "
-                              f"{self.predictor_options!r}")
-        checks = {
-            "k": self.k >= 1,
-            "repredict_area_m2": self.repredict_area_m2 >= 0,
-            "repredict_period_s": self.repredict_period_s > 0,
-            "window_cells": self.window_cells >= 8,
-            "n_windows": self.n_windows in (1, 2),
-            "behind_fraction": 0.0 <= self.behind_fraction <= 0.5,
-            "confidence_threshold": 0.0 < self.confidence_threshold <= 1.0,
-            "reliability_max": 0.0 <= self.reliability_max <= 1.0,
-        }
-        for name, ok in checks.items():
-            if not ok:
-                raise ConfigError(f"{where}: {name} = {getattr(self, name)!r} is out of range")
-
-    @classmethod
-    def from_options(cls, **options: Any) -> CgProviderConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ConfigError(
-                f"planner provider_options (cg): unknown keys {unknown}; known: {sorted(known)}"
-            )
-        return cls(**options)
 
 
 @dataclass
@@ -121,7 +92,8 @@ class CgPrediction:
 
 
 class ContextGenerativeProvider:
-    """``cg``: plans on the observed context completed by a map predictor near the drone."""
+    """``cg``: plans on the observed context completed by a map predictor near the drone
+    (a :class:`~cgsim.planning.maps.PredictingProvider`)."""
 
     name = "cg"
 
@@ -159,7 +131,12 @@ class ContextGenerativeProvider:
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
         return PlanningMap(occupancy, reliability, ctx.resolution, ctx.origin, self.name)
 
-    # --- for metrics and logs -------------------------------------------------------------------
+    # --- PredictingProvider (for metrics and logs) ---------------------------------------------
+    def predicted_occupancy(self) -> np.ndarray | None:
+        """(H, W) float32 P(occupied) of the latest prediction (``CgPrediction.prob``), or None
+        before the first prediction of a flight."""
+        return None if self.last_prediction is None else self.last_prediction.prob
+
     def belief_map(self) -> np.ndarray | None:
         """(H, W) bool: what the planner takes as blocked (observed obstacles of the current
         context + confident predictions in the windows; other unknown cells are free), or None
@@ -263,4 +240,5 @@ def _load_predictor(name: str, options: dict[str, Any]) -> MapPredictor:
 
 def make_cg_provider(**options: Any) -> ContextGenerativeProvider:
     """Factory named by ``planners/cg.toml`` (``provider = "cgsim.planning.cg_provider:..."``)."""
-    return ContextGenerativeProvider(CgProviderConfig.from_options(**options))
+    cfg = from_table(CgProviderConfig, options, CgProviderConfig.where, CgProviderConfig.prefix)
+    return ContextGenerativeProvider(cfg)

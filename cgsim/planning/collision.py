@@ -43,9 +43,9 @@ class BoxWorld:
         # snap the window centre to a half-window lattice so a moving drone rarely rebuilds it
         snap = max(1, half // 2)
         ix, iy, _ = self.frame.cells(np.asarray(center_xy, float))
-        ix, iy = int(round(int(ix) / snap)) * snap, int(round(int(iy) / snap)) * snap
-        x0, x1 = max(0, int(ix) - half), min(w, int(ix) + half + 1)
-        y0, y1 = max(0, int(iy) - half), min(h, int(iy) + half + 1)
+        cx, cy = int(round(int(ix) / snap)) * snap, int(round(int(iy) / snap)) * snap
+        x0, x1 = max(0, cx - half), min(w, cx + half + 1)
+        y0, y1 = max(0, cy - half), min(h, cy + half + 1)
         crop = np.ascontiguousarray(occupied[y0:y1, x0:x1])
         key = (x0, y0, x1, y1, crop.tobytes())
         if key == self._key:

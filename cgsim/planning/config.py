@@ -1,34 +1,41 @@
 """The ITBR planner's configuration, loaded from TOML presets in ``planners/``.
 
-A preset is data: one TOML file per planner variant (``ci``, ``cn``, ``oracle``, later ``cg``).
-Every table maps onto one dataclass below; an unknown key, a wrong type or an out-of-range value
-raises :class:`~cgsim.errors.ConfigError` naming the file, the field and the value.
+A preset is data: one TOML file per planner variant (``ci``, ``cn``, ``oracle``, ``cg``) that
+states only what differs from the defaults below. Every table maps onto one dataclass, read by
+:func:`cgsim.tables.from_table`: an unknown key, a wrong type or an out-of-range value raises
+:class:`~cgsim.errors.ConfigError` naming the file, the field and the value.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from cgsim.errors import ConfigError
 from cgsim.paths import PLANNERS_DIR
+from cgsim.tables import Checked, check_fields, from_table, read_toml, setting, to_table
+
+
+class _Table(Checked):
+    """A table of a planner preset (checked when built in code too)."""
+
+    where = "planner config"
 
 
 @dataclass(frozen=True)
-class SamplerConfig:
+class SamplerConfig(_Table):
     """Sampling from the default policy Q_t and weighting (ITBR)."""
 
-    num_samples: int = 100
+    prefix = "sampler"
+
+    num_samples: int = setting(100, ge=1)
     """L: trajectories drawn from Q_t per replan."""
-    horizon_steps: int = 30
+    horizon_steps: int = setting(30, ge=2)
     """H: steps per trajectory."""
-    dt_s: float = 0.1
+    dt_s: float = setting(0.1, gt=0)
     """Duration of one step of the single-integrator rollout."""
-    beta: float = 0.04
+    beta: float = setting(0.04, gt=0)
     """Inverse temperature of the importance weights w = exp(beta J)."""
     include_mean: bool = True
     """Whether sample 0 is the mean of Q_t itself (noise-free)."""
@@ -38,68 +45,76 @@ class SamplerConfig:
 
 
 @dataclass(frozen=True)
-class SigmaConfig:
+class SigmaConfig(_Table):
     """Standard deviation of Q_t's velocity actions along the horizon (per axis, m/s).
 
     sigma_k = start + (end - start) * (k / (H - 1)) ** exponent for steps k = 0 .. H-1, so the
     spread is small at the current state and grows to the horizon.
     """
 
-    start_m_s: float = 0.02
-    end_m_s: float = 0.3
-    exponent: float = 1.0
-    goal_slow_radius_m: float = 1.0
+    prefix = "sigma"
+
+    start_m_s: float = setting(0.02, ge=0)
+    end_m_s: float = setting(0.3, ge=0)
+    exponent: float = setting(1.0, gt=0)
+    goal_slow_radius_m: float = setting(1.0, ge=0)
     """Within this distance of the goal sigma shrinks linearly, so the drone comes to rest."""
 
 
 @dataclass(frozen=True)
-class LimitsConfig:
-    speed_max_m_s: float = 1.0
+class LimitsConfig(_Table):
+    prefix = "limits"
+
+    speed_max_m_s: float = setting(1.0, gt=0)
     """Speed limit of the mean path and of every sampled action (0 < v <= 1 m/s in the paper)."""
-    accel_max_m_s2: float = 1.0
+    accel_max_m_s2: float = setting(1.0, gt=0)
     """Acceleration of the mean path's time parametrisation (start, stop and curves); with
     ``sampler.limit_accel`` also the bound on every sampled sequence's velocity change."""
-    brake_decel_m_s2: float = 2.0
+    brake_decel_m_s2: float = setting(2.0, gt=0)
     """Deceleration of the safety stop when the executed plan would collide."""
 
 
 @dataclass(frozen=True)
-class RewardConfig:
+class RewardConfig(_Table):
     """Weights of the one-step reward r_k; J = sum_k r_k over the horizon."""
 
-    progress: float = 10.0
+    prefix = "reward"
+
+    progress: float = setting(10.0, ge=0)
     """Reward per step for closing the distance to the goal at full speed (scaled to [-1, 1])."""
-    clearance: float = 5.0
+    clearance: float = setting(5.0, ge=0)
     """Penalty per step, times ((safe - d) / (safe - radius))^2 within ``safe_distance_m``."""
-    deviation: float = 1.0
+    deviation: float = setting(1.0, ge=0)
     """Penalty per step, times (|x - mean| / deviation_scale_m)^2."""
-    smoothness: float = 1.0
+    smoothness: float = setting(1.0, ge=0)
     """Penalty per step, times (|u_k - u_{k-1}| / speed_max)^2."""
     collision: float = -200.0
     """Reward of a step inside an obstacle that the planning map is certain of (reliability 1)."""
     minimal: float = -10.0
     """The minimal (non-collision) reward: given to steps in unreliable obstacle cells, which stay
     passable, and to the part of the mean path that RRT* could not reach."""
-    safe_distance_m: float = 0.45
-    deviation_scale_m: float = 0.5
+    safe_distance_m: float = setting(0.45, gt=0)
+    deviation_scale_m: float = setting(0.5, gt=0)
 
 
 @dataclass(frozen=True)
-class RrtConfig:
+class RrtConfig(_Table):
     """RRT* (OMPL) on the inflated planning map."""
 
-    iterations: int = 1000
+    prefix = "rrt"
+
+    iterations: int = setting(1000, ge=1)
     """RRT* iterations per solve: the budget that keeps flights reproducible for a seed (a time
     budget would make the tree depend on the machine's speed). Skipped when the straight line to
     the goal is free or the previous path is still valid."""
-    time_budget_s: float = 0.25
+    time_budget_s: float = setting(0.25, gt=0)
     """Safety cap on one solve's time; reaching it (a slow machine) breaks reproducibility."""
-    range_m: float = 3.0
+    range_m: float = setting(3.0, gt=0)
     """Longest tree edge."""
-    goal_bias: float = 0.1
-    inflation_margin_m: float = 0.15
+    goal_bias: float = setting(0.1, ge=0, le=1)
+    inflation_margin_m: float = setting(0.15, ge=0)
     """Obstacles are inflated by drone radius + this margin before planning."""
-    occupied_threshold: float = 0.5
+    occupied_threshold: float = setting(0.5, gt=0, le=1)
     """Cells with occupancy probability >= this are obstacles for RRT*."""
     reuse_valid_path: bool = True
     """Skip RRT* when the previous exact path is still free on the new map (warm start)."""
@@ -110,32 +125,36 @@ class RrtConfig:
 
 
 @dataclass(frozen=True)
-class BsplineConfig:
+class BsplineConfig(_Table):
     """Cubic B-spline trajectory optimisation of the RRT* path."""
 
-    control_spacing_m: float = 0.4
-    smoothness_weight: float = 1.0
-    clearance_weight: float = 20.0
-    clearance_m: float = 0.5
+    prefix = "bspline"
+
+    control_spacing_m: float = setting(0.4, gt=0)
+    smoothness_weight: float = setting(1.0, ge=0)
+    clearance_weight: float = setting(20.0, ge=0)
+    clearance_m: float = setting(0.5, ge=0)
     """Curve points closer than this to an obstacle are pushed away."""
-    fidelity_weight: float = 0.05
+    fidelity_weight: float = setting(0.05, ge=0)
     """Pull of each control point towards its initial position on the RRT* path."""
-    max_iterations: int = 40
-    optimise_length_m: float = 6.0
+    max_iterations: int = setting(40, ge=0)
+    optimise_length_m: float = setting(6.0, gt=0)
     """Only the first part of the path is optimised (the executed part lies well inside it)."""
 
 
 @dataclass(frozen=True)
-class SafetyConfig:
-    drone_radius_m: float = 0.1
+class SafetyConfig(_Table):
+    prefix = "safety"
+
+    drone_radius_m: float = setting(0.1, gt=0)
     """Radius of the sphere that bounds the drone (propellers included)."""
     fcl_check: bool = True
     """Check the executed segment and the mean path against 3D boxes with python-fcl."""
-    fcl_window_m: float = 5.0
+    fcl_window_m: float = setting(5.0, gt=0)
     """Only obstacles within this distance of the drone become fcl boxes."""
-    rest_radius_m: float = 0.1
+    rest_radius_m: float = setting(0.1, ge=0)
     """Closer than this to the goal the guidance holds the goal position."""
-    resync_distance_m: float = 0.3
+    resync_distance_m: float = setting(0.3, ge=0)
     """A new plan starts from the previous reference unless the drone is farther from it."""
 
 
@@ -148,7 +167,7 @@ class ItbrConfig:
     provider: str = "cn"
     """Name of the planning-map provider (registry in cgsim.planning.providers) or 'module:attr'."""
     provider_options: dict[str, Any] = field(default_factory=dict)
-    replan_rate_hz: float = 10.0
+    replan_rate_hz: float = setting(10.0, gt=0)
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
     sigma: SigmaConfig = field(default_factory=SigmaConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
@@ -160,7 +179,23 @@ class ItbrConfig:
     """The file this preset came from (for messages)."""
 
     def __post_init__(self) -> None:
-        validate(self)
+        where = self.source or f"planner {self.name!r}"
+        check_fields(self, where)
+        r = self.reward
+        if not r.collision < r.minimal <= 0:
+            raise ConfigError(
+                f"{where}: need reward.collision < reward.minimal <= 0, got "
+                f"collision={r.collision}, minimal={r.minimal}"
+            )
+        if r.safe_distance_m <= self.safety.drone_radius_m:
+            raise ConfigError(
+                f"{where}: field 'reward.safe_distance_m' = {r.safe_distance_m!r}: must exceed "
+                f"safety.drone_radius_m = {self.safety.drone_radius_m!r}"
+            )
+        if not self.provider:
+            raise ConfigError(
+                f"{where}: field 'provider' = {self.provider!r}: must name a planning-map provider"
+            )
 
     @property
     def replan_period_s(self) -> float:
@@ -168,144 +203,14 @@ class ItbrConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """All values as plain data (for logs and sweep rows); ``config_from_dict`` inverts it."""
-        data = dataclasses.asdict(self)
+        data = to_table(self)
         data.pop("source", None)
         return data
 
 
-_TABLES: dict[str, type] = {
-    "sampler": SamplerConfig,
-    "sigma": SigmaConfig,
-    "limits": LimitsConfig,
-    "reward": RewardConfig,
-    "rrt": RrtConfig,
-    "bspline": BsplineConfig,
-    "safety": SafetyConfig,
-}
-
-# (table, field) -> (predicate, what it must be); checked on every ItbrConfig
-_RULES: list[tuple[str, str, Any, str]] = [
-    ("", "replan_rate_hz", lambda v: v > 0, "> 0"),
-    ("sampler", "num_samples", lambda v: v >= 1, ">= 1"),
-    ("sampler", "horizon_steps", lambda v: v >= 2, ">= 2"),
-    ("sampler", "dt_s", lambda v: v > 0, "> 0"),
-    ("sampler", "beta", lambda v: v > 0, "> 0"),
-    ("sigma", "start_m_s", lambda v: v >= 0, ">= 0"),
-    ("sigma", "end_m_s", lambda v: v >= 0, ">= 0"),
-    ("sigma", "exponent", lambda v: v > 0, "> 0"),
-    ("sigma", "goal_slow_radius_m", lambda v: v >= 0, ">= 0"),
-    ("limits", "speed_max_m_s", lambda v: v > 0, "> 0"),
-    ("limits", "accel_max_m_s2", lambda v: v > 0, "> 0"),
-    ("limits", "brake_decel_m_s2", lambda v: v > 0, "> 0"),
-    ("reward", "progress", lambda v: v >= 0, ">= 0"),
-    ("reward", "clearance", lambda v: v >= 0, ">= 0"),
-    ("reward", "deviation", lambda v: v >= 0, ">= 0"),
-    ("reward", "smoothness", lambda v: v >= 0, ">= 0"),
-    ("reward", "deviation_scale_m", lambda v: v > 0, "> 0"),
-    ("reward", "safe_distance_m", lambda v: v > 0, "> 0"),
-    ("rrt", "time_budget_s", lambda v: v > 0, "> 0"),
-    ("rrt", "iterations", lambda v: v >= 1, ">= 1"),
-    ("rrt", "range_m", lambda v: v > 0, "> 0"),
-    ("rrt", "goal_bias", lambda v: 0 <= v <= 1, "in [0, 1]"),
-    ("rrt", "inflation_margin_m", lambda v: v >= 0, ">= 0"),
-    ("rrt", "occupied_threshold", lambda v: 0 < v <= 1, "in (0, 1]"),
-    ("bspline", "control_spacing_m", lambda v: v > 0, "> 0"),
-    ("bspline", "smoothness_weight", lambda v: v >= 0, ">= 0"),
-    ("bspline", "clearance_weight", lambda v: v >= 0, ">= 0"),
-    ("bspline", "clearance_m", lambda v: v >= 0, ">= 0"),
-    ("bspline", "fidelity_weight", lambda v: v >= 0, ">= 0"),
-    ("bspline", "max_iterations", lambda v: v >= 0, ">= 0"),
-    ("bspline", "optimise_length_m", lambda v: v > 0, "> 0"),
-    ("safety", "drone_radius_m", lambda v: v > 0, "> 0"),
-    ("safety", "fcl_window_m", lambda v: v > 0, "> 0"),
-    ("safety", "rest_radius_m", lambda v: v >= 0, ">= 0"),
-    ("safety", "resync_distance_m", lambda v: v >= 0, ">= 0"),
-]
-
-
-def validate(cfg: ItbrConfig) -> None:
-    """Raise ConfigError for the first out-of-range value of ``cfg``."""
-    where = cfg.source or f"planner {cfg.name!r}"
-    for table, name, ok, what in _RULES:
-        obj = getattr(cfg, table) if table else cfg
-        value = getattr(obj, name)
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f"{where}: {_dotted(table, name)} must be finite, got {value}")
-        if not ok(value):
-            raise ConfigError(f"{where}: {_dotted(table, name)} must be {what}, got {value}")
-    r = cfg.reward
-    if not r.collision < r.minimal <= 0:
-        raise ConfigError(
-            f"{where}: need reward.collision < reward.minimal <= 0, got collision={r.collision}, "
-            f"minimal={r.minimal}"
-        )
-    if r.safe_distance_m <= cfg.safety.drone_radius_m:
-        raise ConfigError(
-            f"{where}: reward.safe_distance_m must exceed safety.drone_radius_m="
-            f"{cfg.safety.drone_radius_m}, got {r.safe_distance_m}"
-        )
-    if not cfg.provider:
-        raise ConfigError(
-            f"{where}: provider must name a planning-map provider, got {cfg.provider!r}"
-        )
-
-
-def _dotted(table: str, name: str) -> str:
-    return f"{table}.{name}" if table else name
-
-
-def _build(cls: type, values: dict[str, Any], where: str, table: str) -> Any:
-    """Construct dataclass ``cls`` from a TOML table, type-checking each value."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if key not in fields or key == "source":
-            raise ConfigError(
-                f"{where}: unknown key {_dotted(table, key)!r}; "
-                f"known: {sorted(set(fields) - {'source'})}"
-            )
-        default = fields[key].default
-        if default is dataclasses.MISSING:
-            default = fields[key].default_factory()  # type: ignore[misc]
-        out[key] = _coerce(value, default, where, _dotted(table, key))
-    return out
-
-
-def _coerce(value: Any, default: Any, where: str, key: str) -> Any:
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: {key} must be true or false, got {value!r}")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: {key} must be an integer, got {value!r}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where}: {key} must be a number, got {value!r}")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: {key} must be a string, got {value!r}")
-        return value
-    if isinstance(default, dict):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where}: {key} must be a table, got {value!r}")
-        return dict(value)
-    return value
-
-
 def config_from_dict(data: dict[str, Any], source: str = "") -> ItbrConfig:
     """Build an :class:`ItbrConfig` from parsed TOML (tables for the nested configs)."""
-    where = source or "planner config"
-    top = {k: v for k, v in data.items() if k not in _TABLES}
-    kwargs = _build(ItbrConfig, top, where, "")
-    for table, cls in _TABLES.items():
-        if table in data:
-            if not isinstance(data[table], dict):
-                raise ConfigError(f"{where}: [{table}] must be a table, got {data[table]!r}")
-            kwargs[table] = cls(**_build(cls, data[table], where, table))
-    return ItbrConfig(**kwargs, source=source)
+    return from_table(ItbrConfig, data, where=source or "planner config", source=source)
 
 
 def list_planner_presets(directory: Path | None = None) -> list[str]:
@@ -325,11 +230,6 @@ def load_planner_config(name_or_path: str | Path) -> ItbrConfig:
                 f"unknown planner preset {text!r}; presets: {list_planner_presets()} "
                 "(or give a .toml path)"
             )
-    if not path.is_file():
-        raise ConfigError(f"planner config {path}: no such file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"planner config {path}: not valid TOML ({exc})") from exc
+    data = read_toml(path, "planner config")
     data.setdefault("name", path.stem)
     return config_from_dict(data, source=str(path))

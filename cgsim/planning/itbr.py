@@ -7,7 +7,9 @@ Each replan (``update``):
 4. L sampled sequences are rolled out and scored (``reward.trajectory_returns``);
 5. the weighted mean (w = softmax(beta J)) is executed; python-fcl checks it (and the mean)
    against 3D boxes of the certain obstacles and falls back to the mean, or to a hover, if it hits.
-``setpoint`` evaluates the executed plan's cubic spline; the altitude stays at the world's.
+``update`` returns a ``GuidanceOutput``: the plan, a new prediction of a predicting provider
+(``cg``) and its belief map. ``setpoint`` evaluates the executed plan's cubic spline; the altitude
+stays at the world's.
 """
 
 from __future__ import annotations
@@ -17,15 +19,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cgsim.control.state import DroneState, Setpoint
 from cgsim.mapping.context import ContextMap
-from cgsim.mapping.observation import Beams2D, Observation
+from cgsim.mapping.observation import Observation
 from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.config import ItbrConfig
 from cgsim.planning.field_cache import FieldCache, with_start_carved
 from cgsim.planning.fields import GridFrame
-from cgsim.planning.maps import PlanningMap, PlanningMapProvider
+from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
 from cgsim.planning.providers import make_provider
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
 from cgsim.planning.rrt import GridPlanner, MeanPath
@@ -38,6 +39,7 @@ from cgsim.planning.sampler import (
     sigma_schedule,
 )
 from cgsim.planning.trajectory import PlanTrajectory
+from cgsim.types import Beams2D, DroneState, GuidanceOutput, Setpoint
 from cgsim.world.spec import World
 
 _LOG_SPACING_M = 0.2
@@ -88,6 +90,8 @@ class ItbrGuidance:
         )
         self.replan_period_s = config.replan_period_s
         self.last_plan: ItbrPlan | None = None
+        self._predicting = self.provider if isinstance(self.provider, PredictingProvider) else None
+        self._reported_prediction: np.ndarray | None = None
         self.stats = ItbrStats()
         self._world: World | None = None
         self._rng = np.random.default_rng(0)
@@ -108,6 +112,7 @@ class ItbrGuidance:
         frame = GridFrame(m.shape, m.resolution, m.origin)
         self._boxes = BoxWorld(frame, world.obstacle_height_m, self.config.safety.fcl_window_m)
         self.last_plan = None
+        self._reported_prediction = None
         self.stats = ItbrStats()
 
     def setpoint(self, t_s: float) -> Setpoint:
@@ -115,7 +120,9 @@ class ItbrGuidance:
             raise RuntimeError("ItbrGuidance.setpoint called before reset")
         return self._traj.setpoint(t_s)
 
-    def update(self, t_s: float, state: DroneState, observation: Observation | None) -> None:
+    def update(
+        self, t_s: float, state: DroneState, observation: Observation | None
+    ) -> GuidanceOutput:
         if self._world is None or self._traj is None:
             raise RuntimeError("ItbrGuidance.update called before reset")
         t_begin = time.perf_counter()
@@ -128,7 +135,7 @@ class ItbrGuidance:
         if np.linalg.norm(start_xy - goal_xy) < cfg.safety.rest_radius_m:
             self._traj = PlanTrajectory.hold(t_s, world.goal_w)
             self._record(self._rest_plan(t_s, world), time.perf_counter() - t_begin)
-            return
+            return self._output()
         timings: dict[str, float] = {}
         tick = time.perf_counter()
         pm = self.provider.planning_map(observation, world)
@@ -198,6 +205,20 @@ class ItbrGuidance:
             timings=timings,
         )
         self._record(plan, time.perf_counter() - t_begin)
+        return self._output()
+
+    def _output(self) -> GuidanceOutput:
+        """The last plan, and a predicting provider's new prediction (if any) and belief."""
+        if self._predicting is None:
+            return GuidanceOutput(plan=self.last_plan)
+        prob = self._predicting.predicted_occupancy()
+        new = prob is not None and prob is not self._reported_prediction
+        self._reported_prediction = prob
+        return GuidanceOutput(
+            plan=self.last_plan,
+            predicted_occupancy=prob if new else None,
+            belief_map=self._predicting.belief_map(),
+        )
 
     # --- the ITBR core (also benchmarked on its own) ----------------------------------------
     def sample_and_weight(

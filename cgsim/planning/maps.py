@@ -4,7 +4,8 @@ A provider turns what has been observed (an :class:`~cgsim.mapping.observation.O
 a :class:`PlanningMap` on the world's frame: an occupancy probability per cell plus a reliability
 in [0, 1] per cell (1 = observed or otherwise certain). RRT* plans on the thresholded occupancy;
 the reward treats obstacles by their reliability (certain ones collide, unreliable ones only earn
-the minimal reward and stay passable).
+the minimal reward and stay passable). A provider that predicts unknown cells is a
+:class:`PredictingProvider`: it also says what it predicted and what it takes as blocked.
 """
 
 from __future__ import annotations
@@ -63,4 +64,23 @@ class PlanningMapProvider(Protocol):
 
     def planning_map(self, observation: Observation, world: World) -> PlanningMap:
         """The planning map for the current context, on ``world``'s frame."""
+        ...
+
+
+@runtime_checkable
+class PredictingProvider(PlanningMapProvider, Protocol):
+    """A provider that completes unknown cells by map prediction (``cg``).
+
+    The guidance reports what it predicted (to log) and what it believes (for M_Acc) after each
+    replan; providers that predict nothing (``ci``, ``cn``, ``oracle``) need neither.
+    """
+
+    def predicted_occupancy(self) -> np.ndarray | None:
+        """(H, W) float32 P(occupied) of the latest prediction (a new array per prediction), or
+        None before the first prediction of a flight."""
+        ...
+
+    def belief_map(self) -> np.ndarray | None:
+        """(H, W) bool: the cells the planning map takes as blocked, or None before the first
+        planning map of a flight."""
         ...

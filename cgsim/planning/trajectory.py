@@ -13,7 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cgsim.control.state import Setpoint
+from cgsim.types import Setpoint
 
 
 @lru_cache(maxsize=16)

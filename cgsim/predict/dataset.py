@@ -126,8 +126,6 @@ def _sources(split: Split, part: str, cell_m: float) -> list[tuple[str, str, int
             except CgsimError as exc:  # a generator kind not available (yet)
                 warnings.warn(f"predictor data: skipping generator {kind!r}: {exc}", stacklevel=2)
                 break
-            if src is None:
-                return out
             out.append(("generated", src.name, int(src.occupied.sum()), partial(lambda s: s, src)))
     return out
 

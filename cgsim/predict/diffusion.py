@@ -23,7 +23,8 @@ from cgsim.predict import windows
 from cgsim.predict.base import Prediction, Region, check_k, finalize, resolve_region
 from cgsim.predict.config import ModelConfig, PredictorConfig, SamplerConfig, from_dict
 from cgsim.predict.model import DenoiserUNet, alpha_bar
-from cgsim.predict.sources import resample
+from cgsim.world.grid import OccupancyMap
+from cgsim.world.ops import resample
 
 CHECKPOINT = PREDICTOR_DIR / "predictor.pt"
 TRAIN_HINT = "train one with `cgsim predictor train` (see docs/predictor.md)"
@@ -153,8 +154,10 @@ class DiffusionPredictor:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Predict at the training scale, then map back (nearest cell) to the context's grid."""
         native, cell = context.resolution, self.sampler_cfg.cell_m
-        known = resample(context.known, native, cell)
-        occ = resample(context.occupied, native, cell)
+        # the one resample rule of the world package (any overlap): a coarse cell is known when
+        # any of its fine cells is observed, occupied when any is
+        known = resample(OccupancyMap(context.known, native), cell).occupied
+        occ = resample(OccupancyMap(context.occupied, native), cell).occupied
         state = np.where(known, occ.astype(np.int8), np.int8(-1))
         h, w = state.shape
         prob_c, samp_c = self._predict_grid(state, (slice(0, h), slice(0, w)), k, gen)

@@ -78,9 +78,10 @@ def calibrate_threshold(probs: list[np.ndarray], truths: list[np.ndarray]) -> fl
     p = np.concatenate([x.ravel() for x in probs])
     t = np.concatenate([x.ravel() for x in truths])
     best, best_iou = 0.5, -1.0
+    union_floor = 1
     for thr in THRESHOLDS:
         pred = p > thr
-        iou = np.count_nonzero(pred & t) / max(np.count_nonzero(pred | t), 1)
+        iou = float(np.count_nonzero(pred & t)) / max(int(np.count_nonzero(pred | t)), union_floor)
         if iou > best_iou:
             best, best_iou = float(thr), iou
     return best

@@ -1,6 +1,8 @@
-"""Flight recording: the ``Recorder`` contract, MCAP writer (Foxglove schemas), reader, recovery.
+"""Flight recording: MCAP writer (Foxglove schemas), reader, recovery.
 
-This package depends on nothing of cgsim but plain data types (``OccupancyMap``) and the errors.
+``McapRecorder`` implements the loop's ``cgsim.run.recorder.Recorder`` contract (which also holds
+``NullRecorder`` and ``TeeRecorder``). Apart from that contract, this package depends on nothing
+of cgsim but plain data types (``OccupancyMap``) and the errors.
 """
 
 from cgsim.record.flight_log import (
@@ -11,7 +13,6 @@ from cgsim.record.flight_log import (
     StateSeries,
     TextEntry,
 )
-from cgsim.record.protocol import NullRecorder, Recorder, TeeRecorder
 from cgsim.record.reader import log_info, read_log
 from cgsim.record.recovery import recover
 from cgsim.record.writer import McapRecorder, RecorderConfig
@@ -20,13 +21,10 @@ __all__ = [
     "FlightLog",
     "GridFrame",
     "McapRecorder",
-    "NullRecorder",
     "PlanFrame",
-    "Recorder",
     "RecorderConfig",
     "ScanFrame",
     "StateSeries",
-    "TeeRecorder",
     "TextEntry",
     "log_info",
     "read_log",

@@ -10,7 +10,7 @@ import sys
 from typing import TextIO
 
 from cgsim.errors import ConfigError
-from cgsim.record.protocol import NullRecorder
+from cgsim.run.recorder import NullRecorder
 
 
 class ProgressRecorder(NullRecorder):

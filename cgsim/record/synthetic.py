@@ -178,7 +178,8 @@ def synthetic_events(cfg: SyntheticFlightConfig | None = None) -> Iterator[Event
         if k % every["grid"] == 0:
             prior = np.where(context >= 0, context, 0.3).astype(np.float32)
             padded = np.pad(prior, 1, mode="edge")
-            blurred = sum(padded[i : i + h, j : j + w] for i in range(3) for j in range(3)) / 9.0
+            shifted = [padded[i : i + h, j : j + w] for i in range(3) for j in range(3)]
+            blurred = np.sum(shifted, axis=0) / 9.0
             yield "log_grid", (t, "context", context.copy(), *frame)
             yield "log_grid", (t, "predicted", blurred.astype(np.float32), *frame)
         if k % every["metrics"] == 0:

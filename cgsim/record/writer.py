@@ -25,6 +25,7 @@ from cgsim.record import format as F
 from cgsim.record import wire as W
 from cgsim.record.provenance import provenance
 from cgsim.record.scan_plane import fit_scan_plane, rotation_to_quat_wxyz
+from cgsim.tables import Checked, setting
 from cgsim.world.grid import OccupancyMap
 
 _LEVELS = {
@@ -44,69 +45,41 @@ _FLOWN_RGBA = (0.2, 0.4, 1.0, 1.0)
 
 
 @dataclass
-class RecorderConfig:
-    """How an MCAP flight log is written."""
+class RecorderConfig(Checked):
+    """How an MCAP flight log is written (periods may be infinite: "never again")."""
 
-    state_period_s: float = 0.01
+    where = "recorder"
+
+    state_period_s: float = setting(0.01, ge=0, allow_inf=True)
     """Keep at most one state per this many seconds of log time (0: every call). 0.01 = 100 Hz."""
-    scan_period_s: float = 0.2
+    scan_period_s: float = setting(0.2, ge=0, allow_inf=True)
     """Keep at most one range scan per this many seconds (0: every scan). 0.2 s = 5 Hz, half the
     sensor's 10 Hz: the scans were the recorder's costliest stream after the plans, the context
     grid logs what they added, and a seeded flight reproduces every scan."""
-    flush_period_s: float = 0.5
+    flush_period_s: float = setting(0.5, gt=0, allow_inf=True)
     """Flush at least this often, in log time and in wall time; a crash loses at most this much."""
-    chunk_size_bytes: int = 1 << 20
+    chunk_size_bytes: int = setting(1 << 20, ge=1024)
     """Target uncompressed MCAP chunk size."""
-    compression: str = "zstd"
+    compression: str = setting("zstd", choices=tuple(_COMPRESSION))
     """Chunk compression: zstd, lz4 or none."""
-    max_flown_points: int = 500
+    max_flown_points: int = setting(500, ge=2)
     """The flown path drawn with the plans is thinned to at most this many points."""
-    flown_period_s: float = 1.0
+    flown_period_s: float = setting(1.0, ge=0, allow_inf=True)
     """The flown path (cumulative) goes with a plan at most this often; the plans between carry
     none (Foxglove keeps showing the last one; the viewers draw the flown path from the poses).
     0: with every plan. Re-sending up to 500 points ten times a second was a third of the
     recorder's cost."""
-    flown_spacing_m: float = 0.05
+    flown_spacing_m: float = setting(0.05, gt=0)
     """The flown path keeps a state's position once the drone moved this far from the last one."""
-    path_quantum_m: float = 2.0**-10
+    path_quantum_m: float = setting(2.0**-10, gt=0)
     """Mean, executed and flown paths are rounded to this (~1 mm)."""
-    sample_quantum_m: float = 2.0**-8
+    sample_quantum_m: float = setting(2.0**-8, gt=0)
     """Sampled trajectories are rounded to this (~4 mm): they dominate the file size."""
-    max_plan_samples: int = 16
+    max_plan_samples: int = setting(16, ge=0)
     """Sampled trajectories stored per plan: the heaviest ones (all the weights are stored).
     0 keeps every sample. The samples are most of a log's bytes and of the recorder's time."""
     overwrite: bool = False
     """Replace an existing log at the target path."""
-
-    def __post_init__(self) -> None:
-        if self.scan_period_s < 0:
-            raise ConfigError(f"recorder: scan_period_s must be >= 0, got {self.scan_period_s}")
-        if self.state_period_s < 0:
-            raise ConfigError(f"recorder: state_period_s must be >= 0, got {self.state_period_s}")
-        if not self.flush_period_s > 0:
-            raise ConfigError(f"recorder: flush_period_s must be > 0, got {self.flush_period_s}")
-        if self.chunk_size_bytes < 1024:
-            raise ConfigError(
-                f"recorder: chunk_size_bytes must be >= 1024, got {self.chunk_size_bytes}"
-            )
-        if self.compression not in _COMPRESSION:
-            raise ConfigError(
-                f"recorder: compression must be one of {sorted(_COMPRESSION)}, "
-                f"got {self.compression!r}"
-            )
-        if self.max_flown_points < 2:
-            raise ConfigError(
-                f"recorder: max_flown_points must be >= 2, got {self.max_flown_points}"
-            )
-        if self.max_plan_samples < 0:
-            raise ConfigError(
-                f"recorder: max_plan_samples must be >= 0 (0: all), got {self.max_plan_samples}"
-            )
-        if self.flown_period_s < 0:
-            raise ConfigError(f"recorder: flown_period_s must be >= 0, got {self.flown_period_s}")
-        for name in ("flown_spacing_m", "path_quantum_m", "sample_quantum_m"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"recorder: {name} must be > 0, got {getattr(self, name)}")
 
 
 def _json_schema(name: str, schema: dict) -> foxglove.Schema:

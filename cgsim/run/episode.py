@@ -1,6 +1,9 @@
 """One closed-loop flight: physics, sensing, context mapping, guidance and control at their rates.
 
-The loop hands plain data to the recorders it is given and never imports record/ or viz/.
+``run_episode`` sets up an ``_Episode`` (simulator, sensor, controller, context map), flies it
+step by step until the goal, a collision or the time limit, and finishes it into an
+``EpisodeResult``. The loop hands plain data to the one ``Recorder`` it is given (several go
+through ``TeeRecorder``) and never imports record/ or viz/.
 """
 
 from __future__ import annotations
@@ -14,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from cgsim.control.se3 import Se3Controller, Se3ControllerConfig
-from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.fields import obstacle_distance_m
@@ -26,9 +28,11 @@ from cgsim.run.metrics import (
     shortest_path_length_m,
     spl,
 )
+from cgsim.run.recorder import NullRecorder, Recorder
 from cgsim.sim.drone import DroneSim
 from cgsim.sim.range_sensor import SENSOR_PRESETS, RangeSensor
 from cgsim.sim.scene import build_model
+from cgsim.tables import check_fields, setting
 from cgsim.world.spec import World
 
 
@@ -43,31 +47,20 @@ class EpisodeConfig:
     """Rates and options of one flight (the planner has its own config)."""
 
     seed: int = 0
-    physics_rate_hz: float = 500.0
-    sensor: str = "planar_360"
-    goal_tolerance_m: float = 0.2
-    motor_noise_std_n: float = 1e-4
-    state_log_rate_hz: float = 50.0
-    grid_log_rate_hz: float = 1.0
-    initial_context_fraction: float = 0.0
+    physics_rate_hz: float = setting(500.0, gt=0)
+    sensor: str = setting("planar_360", choices=tuple(sorted(SENSOR_PRESETS)))
+    """A sensor preset of ``cgsim.sim.range_sensor.SENSOR_PRESETS``."""
+    goal_tolerance_m: float = setting(0.2, gt=0)
+    motor_noise_std_n: float = setting(1e-4, ge=0)
+    state_log_rate_hz: float = setting(50.0, gt=0)
+    grid_log_rate_hz: float = setting(1.0, gt=0)
+    initial_context_fraction: float = setting(0.0, ge=0, le=1)
     """Fraction of the map revealed before take-off (as landmarks would), 0..1."""
-    reference_clearance_m: float = 0.1
+    reference_clearance_m: float = setting(0.1, ge=0)
     """Clearance (the drone's radius) of the shortest reference path used for SPL."""
 
     def __post_init__(self) -> None:
-        if self.sensor not in SENSOR_PRESETS:
-            raise ConfigError(
-                f"episode: unknown sensor preset {self.sensor!r}; known: {sorted(SENSOR_PRESETS)}"
-            )
-        if not 0.0 <= self.initial_context_fraction <= 1.0:
-            raise ConfigError(
-                "episode: initial_context_fraction must be in [0, 1], "
-                f"got {self.initial_context_fraction}"
-            )
-        rates = ("physics_rate_hz", "goal_tolerance_m", "state_log_rate_hz", "grid_log_rate_hz")
-        for name in rates:
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"episode: {name} must be > 0, got {getattr(self, name)}")
+        check_fields(self, "episode")
 
 
 @dataclass
@@ -80,6 +73,16 @@ class EpisodeSeries:
     n_eff: list[float] = field(default_factory=list)
     m_acc_unobserved: list[float] = field(default_factory=list)
     m_acc_map: list[float] = field(default_factory=list)
+
+    def add(self, t_s: float, *, dist_to_goal_m: float, explored_area_m2: float, n_eff: float,
+            m_acc_unobserved: float, m_acc_map: float) -> None:
+        """Append one scan's values."""
+        self.t_s.append(t_s)
+        self.dist_to_goal_m.append(dist_to_goal_m)
+        self.explored_area_m2.append(explored_area_m2)
+        self.n_eff.append(n_eff)
+        self.m_acc_unobserved.append(m_acc_unobserved)
+        self.m_acc_map.append(m_acc_map)
 
 
 @dataclass
@@ -114,7 +117,6 @@ class EpisodeResult:
             "seed": self.seed,
             "success": self.success,
             "outcome": self.outcome.value,
-            "reason": self.outcome.value,
             "path_length_m": round(self.path_length_m, 4),
             "flight_time_s": round(self.flight_time_s, 4),
             "explored_area_m2": round(self.explored_area_m2, 3),
@@ -137,166 +139,215 @@ def run_episode(
     world: World,
     guidance: Guidance,
     config: EpisodeConfig | None = None,
-    recorders: tuple = (),
+    recorder: Recorder | None = None,
     planner_name: str = "scripted",
     meta: dict[str, Any] | None = None,
 ) -> EpisodeResult:
-    """Fly ``world`` from its start until the goal, a collision or the time limit."""
-    cfg = config or EpisodeConfig()
-    wall_start = time.perf_counter()
-    rng = np.random.default_rng(cfg.seed)
+    """Fly ``world`` from its start until the goal, a collision or the time limit.
 
-    model = build_model(world)
-    sim = DroneSim(model, seed=cfg.seed, motor_noise_std_n=cfg.motor_noise_std_n)
-    sim.reset(world.start_w)
-    controller = Se3Controller(sim.params, Se3ControllerConfig())
-    thrust = np.zeros(4)
-    sensor_cfg = SENSOR_PRESETS[cfg.sensor]
-    sensor = RangeSensor(model, sensor_cfg)
-    context = ContextMap.like(world.map)
-    if cfg.initial_context_fraction > 0:
-        reveal_initial_context(context, world.map, cfg.initial_context_fraction, rng)
-    # distance from each cell centre to the nearest obstacle's surface (half a cell nearer than
-    # the obstacle cell's centre)
-    res = world.map.resolution
-    clearance = obstacle_distance_m(world.map.occupied, res) - 0.5 * res
-    goal_w = world.goal_w
-    d0 = float(np.linalg.norm(world.start_w - goal_w))
+    ``recorder`` gets the flight as it is flown (``TeeRecorder`` for several; None keeps nothing);
+    ``planner_name`` and ``meta`` go into its metadata and the result.
+    """
+    episode = _Episode(world, guidance, config or EpisodeConfig(), recorder or NullRecorder())
+    episode.start(planner_name, meta or {})
+    outcome = episode.fly()
+    return episode.finish(outcome, planner_name)
 
-    for rec in recorders:
-        rec.start(
-            {**(meta or {}), "world": world.name, "planner": planner_name, "seed": cfg.seed,
-             "episode": asdict(cfg), "start_xy": list(world.start_xy),
-             "goal_xy": list(world.goal_xy), "altitude_m": world.altitude_m,
-             "time_limit_s": world.time_limit_s},
-            world.map,
-            world.obstacle_height_m,
+
+@dataclass(frozen=True)
+class _Ticks:
+    """Physics steps between the loop's events, and the flight's length in steps."""
+
+    dt_s: float
+    scan: int
+    state: int
+    grid: int
+    plan: int
+    """Steps between replans (longer than the flight: only the first, at step 0)."""
+    n_steps: int
+
+    @classmethod
+    def of(cls, cfg: EpisodeConfig, scan_rate_hz: float, replan_period_s: float,
+           time_limit_s: float) -> _Ticks:
+        rate = cfg.physics_rate_hz
+        n_steps = int(round(time_limit_s * rate))
+        once = math.isinf(replan_period_s)
+        return cls(
+            dt_s=1.0 / rate,
+            scan=max(1, round(rate / scan_rate_hz)),
+            state=max(1, round(rate / cfg.state_log_rate_hz)),
+            grid=max(1, round(rate / cfg.grid_log_rate_hz)),
+            plan=n_steps + 1 if once else max(1, round(replan_period_s * rate)),
+            n_steps=n_steps,
         )
 
-    dt = 1.0 / cfg.physics_rate_hz
-    steps_per = {
-        "scan": max(1, round(cfg.physics_rate_hz / sensor_cfg.rate_hz)),
-        "state": max(1, round(cfg.physics_rate_hz / cfg.state_log_rate_hz)),
-        "grid": max(1, round(cfg.physics_rate_hz / cfg.grid_log_rate_hz)),
-    }
-    plan_every = (
-        math.inf if math.isinf(guidance.replan_period_s)
-        else max(1, round(guidance.replan_period_s * cfg.physics_rate_hz))
-    )
-    guidance.reset(world, rng)
-    # M_Acc: the provider's belief (e.g. cg's predicted map), else the context, unknown = free
-    provider = getattr(guidance, "provider", None)
-    belief_fn = getattr(provider, "belief_map", None)
-    truth_occupied = world.map.occupied
-    logged_prediction = None
 
-    series = EpisodeSeries()
-    flown = [world.start_w.copy()]
-    path_length = 0.0
-    min_clearance = math.inf
-    n_replans = 0
-    outcome = Outcome.TIMEOUT
-    n_steps = int(round(world.time_limit_s * cfg.physics_rate_hz))
-    state = sim.state_view()  # live views into the simulator's data
-    px, py, pz = state.pos_w.tolist()  # previous position as plain floats (hot loop)
-    gx, gy, gz = goal_w.tolist()
-    tol2 = cfg.goal_tolerance_m**2
-    observation = None
-    step = 0
-    for step in range(n_steps + 1):
-        t = step * dt
-        if step % steps_per["scan"] == 0:
-            scan = sensor.scan(sim.data, rng)
-            beams = scan.to_beams2d()
-            context.integrate(beams)
-            observation = Observation(context=context, last_scan=beams, t_s=t)
-            dist = float(np.linalg.norm(state.pos_w - goal_w))
-            explored = context.explored_area_m2
-            series.t_s.append(t)
-            series.dist_to_goal_m.append(dist)
-            series.explored_area_m2.append(explored)
-            series.n_eff.append(navigation_efficiency(d0, dist, explored))
-            belief = belief_fn() if belief_fn is not None else None
-            acc_unobs, acc_map = map_accuracy(
-                truth_occupied, context.occupied if belief is None else belief, context.known
-            )
-            series.m_acc_unobserved.append(acc_unobs)
-            series.m_acc_map.append(acc_map)
-            for rec in recorders:
-                rec.log_scan(t, scan.origin_w, scan.dirs_w, scan.ranges_m, sensor_cfg.max_range_m)
-                rec.log_metrics(t, {"dist_to_goal_m": dist, "explored_area_m2": explored,
-                                    "n_eff": series.n_eff[-1], "m_acc_unobserved": acc_unobs,
-                                    "m_acc_map": acc_map})
-        if step == 0 or (plan_every != math.inf and step % plan_every == 0):
-            guidance.update(t, state, observation)
-            n_replans += 1
-            plan = getattr(guidance, "last_plan", None)
-            if plan is not None:
-                for rec in recorders:
-                    rec.log_plan(t, plan.mean_path_w, plan.samples_w, plan.weights, plan.executed_w)
-            prediction = getattr(provider, "last_prediction", None)
-            if prediction is not None and prediction is not logged_prediction:
-                logged_prediction = prediction
-                for rec in recorders:
-                    rec.log_grid(
-                        t, "predicted", prediction.prob, context.resolution, context.origin
-                    )
-        if step % steps_per["grid"] == 0:
-            for rec in recorders:
-                rec.log_grid(t, "context", context.state, context.resolution, context.origin)
+class _Episode:
+    """One flight's parts and running totals: set up, stepped by ``fly``, then finished."""
 
-        setpoint = guidance.setpoint(t)
-        controller.motor_thrusts(state, setpoint, out=thrust)
-        log_state = step % steps_per["state"] == 0
-        if log_state:
-            for rec in recorders:
-                rec.log_state(t, state.pos_w, state.quat_wxyz, state.vel_w, setpoint.pos_w,
-                              setpoint.vel_w, thrust)
-        if step == n_steps:
-            break
-        sim.step(thrust)
-        x, y, z = state.pos_w.tolist()
-        path_length += math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2)
-        px, py, pz = x, y, z
-        if log_state:
-            flown.append(state.pos_w.copy())
-            cell = world.map.world_to_cell(state.pos_w[:2])
-            if world.map.contains_cell(cell):
-                min_clearance = min(min_clearance, float(clearance[cell[1], cell[0]]))
-        if sim.in_collision():
-            outcome = Outcome.COLLISION
-            break
-        if (x - gx) ** 2 + (y - gy) ** 2 + (z - gz) ** 2 <= tol2:
-            outcome = Outcome.GOAL
-            break
+    def __init__(self, world: World, guidance: Guidance, cfg: EpisodeConfig, recorder: Recorder):
+        self.wall_start = time.perf_counter()
+        self.world, self.guidance, self.cfg, self.recorder = world, guidance, cfg, recorder
+        self.rng = np.random.default_rng(cfg.seed)
+        model = build_model(world)
+        self.sim = DroneSim(model, seed=cfg.seed, motor_noise_std_n=cfg.motor_noise_std_n)
+        self.sim.reset(world.start_w)
+        self.state = self.sim.state_view()  # live views into the simulator's data
+        self.controller = Se3Controller(self.sim.params, Se3ControllerConfig())
+        self.sensor_cfg = SENSOR_PRESETS[cfg.sensor]
+        self.sensor = RangeSensor(model, self.sensor_cfg)
+        self.context = ContextMap.like(world.map)
+        if cfg.initial_context_fraction > 0:
+            reveal_initial_context(self.context, world.map, cfg.initial_context_fraction, self.rng)
+        # distance from each cell centre to the nearest obstacle's surface (half a cell nearer
+        # than the obstacle cell's centre)
+        res = world.map.resolution
+        self.clearance = obstacle_distance_m(world.map.occupied, res) - 0.5 * res
+        self.d0 = float(np.linalg.norm(world.start_w - world.goal_w))
+        self.ticks = _Ticks.of(cfg, self.sensor_cfg.rate_hz, guidance.replan_period_s,
+                               world.time_limit_s)
+        self.observation: Observation | None = None
+        self.belief: np.ndarray | None = None
+        """(H, W) bool: the guidance's belief map for M_Acc (None: the context, unknown free)."""
+        self.series = EpisodeSeries()
+        self.flown = [world.start_w.copy()]
+        self.path_length_m = 0.0
+        self.min_clearance_m = math.inf
+        self.n_replans = 0
 
-    flight_time = sim.time_s
-    final_dist = float(np.linalg.norm(state.pos_w - goal_w))
-    shortest = shortest_path_length_m(
-        world.map, world.start_xy, world.goal_xy, cfg.reference_clearance_m
-    )
-    result = EpisodeResult(
-        world=world.name,
-        planner=planner_name,
-        seed=cfg.seed,
-        outcome=outcome,
-        path_length_m=path_length,
-        flight_time_s=flight_time,
-        explored_area_m2=context.explored_area_m2,
-        min_clearance_m=min_clearance,
-        final_dist_to_goal_m=final_dist,
-        shortest_path_m=shortest,
-        spl=spl(outcome is Outcome.GOAL, shortest, path_length),
-        n_replans=n_replans,
-        wall_time_s=time.perf_counter() - wall_start,
-        series=series,
-        flown_path_w=np.asarray(flown),
-        context=context,
-    )
-    for rec in recorders:
-        rec.log_text(flight_time, "info", f"flight ended: {outcome.value}")
-        rec.close(result.summary())
-    return result
+    def start(self, planner_name: str, meta: dict[str, Any]) -> None:
+        """Hand the recorder the flight's metadata and true map, and reset the guidance."""
+        w, cfg = self.world, self.cfg
+        self.recorder.start(
+            {**meta, "world": w.name, "planner": planner_name, "seed": cfg.seed,
+             "episode": asdict(cfg), "start_xy": list(w.start_xy), "goal_xy": list(w.goal_xy),
+             "altitude_m": w.altitude_m, "time_limit_s": w.time_limit_s},
+            w.map,
+            w.obstacle_height_m,
+        )
+        self.guidance.reset(w, self.rng)
+
+    def fly(self) -> Outcome:
+        """Step physics and control until the goal, a collision or the time limit; sense,
+        replan and log on their ticks. The hot path (500 Hz): locals only, and nothing runs every
+        step but control, physics and the collision and goal checks."""
+        state, sim = self.state, self.sim
+        setpoint_at, motor_thrusts = self.guidance.setpoint, self.controller.motor_thrusts
+        log_state = self.recorder.log_state
+        thrust = np.zeros(4)
+        ticks = self.ticks
+        dt, n_steps = ticks.dt_s, ticks.n_steps
+        scan_every, plan_every = ticks.scan, ticks.plan
+        grid_every, state_every = ticks.grid, ticks.state
+        px, py, pz = state.pos_w.tolist()  # previous position as plain floats
+        gx, gy, gz = self.world.goal_w.tolist()
+        tol2 = self.cfg.goal_tolerance_m**2
+        path_length = 0.0
+        outcome = Outcome.TIMEOUT
+        for step in range(n_steps + 1):
+            t = step * dt
+            if step % scan_every == 0:
+                self._scan(t)
+            if step % plan_every == 0:
+                self._replan(t)
+            if step % grid_every == 0:
+                ctx = self.context
+                self.recorder.log_grid(t, "context", ctx.state, ctx.resolution, ctx.origin)
+            setpoint = setpoint_at(t)
+            motor_thrusts(state, setpoint, out=thrust)
+            state_tick = step % state_every == 0
+            if state_tick:
+                log_state(t, state.pos_w, state.quat_wxyz, state.vel_w, setpoint.pos_w,
+                          setpoint.vel_w, thrust)
+            if step == n_steps:
+                break
+            sim.step(thrust)
+            x, y, z = state.pos_w.tolist()
+            path_length += math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2)
+            px, py, pz = x, y, z
+            if state_tick:
+                self._track()
+            if sim.in_collision():
+                outcome = Outcome.COLLISION
+                break
+            if (x - gx) ** 2 + (y - gy) ** 2 + (z - gz) ** 2 <= tol2:
+                outcome = Outcome.GOAL
+                break
+        self.path_length_m = path_length
+        return outcome
+
+    def _scan(self, t: float) -> None:
+        """Sense, grow the context, score the flight so far and log both."""
+        scan = self.sensor.scan(self.sim.data, self.rng)
+        beams = scan.to_beams2d()
+        ctx = self.context
+        ctx.integrate(beams)
+        self.observation = Observation(context=ctx, last_scan=beams, t_s=t)
+        dist = float(np.linalg.norm(self.state.pos_w - self.world.goal_w))
+        explored = ctx.explored_area_m2
+        known, occupied = ctx.known, ctx.occupied
+        # M_Acc of the guidance's belief; cells observed since it was made count as observed
+        belief = occupied if self.belief is None else np.where(known, occupied, self.belief)
+        acc_unobs, acc_map = map_accuracy(self.world.map.occupied, belief, known)
+        metrics = {"dist_to_goal_m": dist, "explored_area_m2": explored,
+                   "n_eff": navigation_efficiency(self.d0, dist, explored),
+                   "m_acc_unobserved": acc_unobs, "m_acc_map": acc_map}
+        self.series.add(t, **metrics)
+        self.recorder.log_scan(t, scan.origin_w, scan.dirs_w, scan.ranges_m,
+                               self.sensor_cfg.max_range_m)
+        self.recorder.log_metrics(t, metrics)
+
+    def _replan(self, t: float) -> None:
+        """Update the guidance on everything observed; log its plan and any new prediction."""
+        assert self.observation is not None  # step 0 scans before it replans
+        out = self.guidance.update(t, self.state, self.observation)
+        self.n_replans += 1
+        self.belief = out.belief_map
+        plan = out.plan
+        if plan is not None:
+            self.recorder.log_plan(t, plan.mean_path_w, plan.samples_w, plan.weights,
+                                   plan.executed_w)
+        if out.predicted_occupancy is not None:
+            ctx = self.context
+            self.recorder.log_grid(t, "predicted", out.predicted_occupancy, ctx.resolution,
+                                   ctx.origin)
+
+    def _track(self) -> None:
+        """Keep the flown path and the clearance at the state-log rate."""
+        pos_w = self.state.pos_w
+        self.flown.append(pos_w.copy())
+        world_map = self.world.map
+        cell = world_map.world_to_cell(pos_w[:2])
+        if world_map.contains_cell(cell):
+            here = float(self.clearance[cell[1], cell[0]])
+            self.min_clearance_m = min(self.min_clearance_m, here)
+
+    def finish(self, outcome: Outcome, planner_name: str) -> EpisodeResult:
+        """The flight's result; the recorder gets the closing message and summary."""
+        w, cfg = self.world, self.cfg
+        flight_time = self.sim.time_s
+        shortest = shortest_path_length_m(w.map, w.start_xy, w.goal_xy, cfg.reference_clearance_m)
+        result = EpisodeResult(
+            world=w.name,
+            planner=planner_name,
+            seed=cfg.seed,
+            outcome=outcome,
+            path_length_m=self.path_length_m,
+            flight_time_s=flight_time,
+            explored_area_m2=self.context.explored_area_m2,
+            min_clearance_m=self.min_clearance_m,
+            final_dist_to_goal_m=float(np.linalg.norm(self.state.pos_w - w.goal_w)),
+            shortest_path_m=shortest,
+            spl=spl(outcome is Outcome.GOAL, shortest, self.path_length_m),
+            n_replans=self.n_replans,
+            wall_time_s=time.perf_counter() - self.wall_start,
+            series=self.series,
+            flown_path_w=np.asarray(self.flown),
+            context=self.context,
+        )
+        self.recorder.log_text(flight_time, "info", f"flight ended: {outcome.value}")
+        self.recorder.close(result.summary())
+        return result
 
 
 def _last(values: list[float]) -> float | None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import re
 from dataclasses import dataclass, field
@@ -13,91 +14,103 @@ import numpy as np
 from cgsim.errors import ConfigError
 from cgsim.paths import LOGS_DIR
 from cgsim.run.episode import EpisodeConfig, EpisodeResult, run_episode
+from cgsim.run.recorder import TeeRecorder
+from cgsim.world.build import build_world
+from cgsim.world.formats import MAP_EXTENSIONS
+from cgsim.world.presets import load_world
+from cgsim.world.scales import movingai_cell_m
+from cgsim.world.schema import MapSpec, WorldSpec
 from cgsim.world.spec import World
-
-MAP_SUFFIXES = {".map", ".yaml", ".yml", ".png", ".pgm", ".npy"}
 
 
 @dataclass
 class FlightRequest:
     """Everything `cgsim fly` (or a sweep) needs to fly one episode."""
 
-    world: str | World
-    """Preset name, world TOML path, map file (then resolution/start/goal are required), or a
-    World built in code (e.g. a crop of a real map)."""
+    world: str | Path | World
+    """Preset name, world TOML path, map file (then ``start_xy`` and ``goal_xy`` are required), or
+    a World built in code (e.g. from a sweep's world spec)."""
     planner: str | None = "cn"
     """Planner preset name or TOML path; ignored when waypoints are given."""
-    waypoints: str | None = None
-    """Scripted flight: "x,y,z;x,y,z;..." in metres."""
+    waypoints: np.ndarray | None = None  # (M, 3) world, m
+    """Scripted flight through these points after the start; a NaN z means flight altitude."""
     seed: int = 0
+    """The flight's seed: the one place it is set (it becomes ``episode.seed``)."""
     resolution_m: float | None = None
-    start_xy: str | None = None
-    goal_xy: str | None = None
+    """Map file only: metres per cell (left out: the map family's scale, or the file's own)."""
+    start_xy: tuple[float, float] | None = None  # world, m; map file only
+    goal_xy: tuple[float, float] | None = None  # world, m; map file only
     log_path: str | Path | None = None
     """None: logs/<time>_<world>_<planner>_<seed>.mcap; "" disables logging."""
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
+    """Rates and options; its seed is left at the default (``seed`` above sets it)."""
     extra_recorders: tuple = ()
     meta: dict[str, Any] = field(default_factory=dict)
     """Extra metadata for the log (e.g. a sweep's episode key)."""
 
-
-def parse_xy(text: str, label: str) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in text.split(","))
-    except ValueError:
-        raise ConfigError(f"--{label} must be 'x,y' in metres, got {text!r}") from None
-    return x, y
-
-
-def parse_waypoints(text: str, altitude_m: float) -> np.ndarray:
-    """'x,y,z;x,y,z' (z optional: flight altitude) -> (M, 3) metres."""
-    points = []
-    for i, chunk in enumerate(p for p in text.replace(" ", "").split(";") if p):
-        try:
-            values = [float(v) for v in chunk.split(",")]
-        except ValueError:
+    def __post_init__(self) -> None:
+        if self.episode.seed not in (EpisodeConfig.seed, self.seed):
             raise ConfigError(
-                f"--waypoints: waypoint {i + 1} {chunk!r} is not numbers 'x,y,z'"
-            ) from None
-        if len(values) == 2:
-            values.append(altitude_m)
-        if len(values) != 3:
-            raise ConfigError(f"--waypoints: waypoint {i + 1} {chunk!r} needs 2 or 3 numbers")
-        points.append(values)
-    if not points:
-        raise ConfigError("--waypoints: no waypoints given")
-    return np.asarray(points)
+                f"flight: seed set twice (seed={self.seed}, episode.seed={self.episode.seed}); "
+                "set FlightRequest.seed only"
+            )
+        self.episode = dataclasses.replace(self.episode, seed=self.seed)
+        if self.waypoints is not None:
+            points = np.asarray(self.waypoints, dtype=float)
+            if points.ndim != 2 or points.shape[0] == 0 or points.shape[1] not in (2, 3):
+                raise ConfigError(
+                    f"flight: waypoints must be (M, 2) or (M, 3) metres, got {points.shape}"
+                )
+            if points.shape[1] == 2:
+                points = np.hstack([points, np.full((len(points), 1), np.nan)])
+            if not np.isfinite(points[:, :2]).all():
+                raise ConfigError("flight: waypoint x, y must be finite numbers")
+            self.waypoints = points
+
+
+def map_file_spec(
+    path: str | Path,
+    start_xy: tuple[float, float] | None,
+    goal_xy: tuple[float, float] | None,
+    resolution_m: float | None = None,
+) -> WorldSpec:
+    """The world spec of a map file flown (or viewed) from start to goal (family "file")."""
+    path = Path(path)
+    missing = [label for label, v in (("start", start_xy), ("goal", goal_xy)) if v is None]
+    own_scale = path.suffix.lower() in (".yaml", ".yml") or movingai_cell_m(path) is not None
+    if resolution_m is None and not own_scale:
+        missing.insert(0, "resolution")
+    if missing:
+        raise ConfigError(f"{path}: a map file needs " + ", ".join(f"--{m}" for m in missing))
+    assert start_xy is not None and goal_xy is not None
+    return WorldSpec(
+        start=start_xy,
+        goal=goal_xy,
+        map=MapSpec(file=str(path), resolution_m=resolution_m),
+        name=path.stem,
+        family="file",
+    )
 
 
 def resolve_world(request: FlightRequest) -> World:
-    from cgsim.world.presets import load_world, world_from_map_file
-
+    """The World a request names (a preset, a world TOML, a map file or a World as is)."""
     if isinstance(request.world, World):
         return request.world
     path = Path(request.world)
-    if path.suffix.lower() in MAP_SUFFIXES:
-        missing = [
-            n for n in ("resolution_m", "start_xy", "goal_xy") if getattr(request, n) is None
-        ]
-        if missing:
-            flags = ", ".join("--" + n.replace("_m", "").replace("_xy", "") for n in missing)
-            raise ConfigError(f"{request.world}: a map file needs {flags}")
-        return world_from_map_file(
-            path,
-            request.resolution_m,
-            parse_xy(request.start_xy, "start"),
-            parse_xy(request.goal_xy, "goal"),
-        )
+    if path.suffix.lower() in MAP_EXTENSIONS:
+        spec = map_file_spec(path, request.start_xy, request.goal_xy, request.resolution_m)
+        return build_world(spec)
     return load_world(request.world)
 
 
 def make_guidance(request: FlightRequest, world: World):
     """(guidance, planner name, planner config dict for the log)."""
-    if request.waypoints:
+    if request.waypoints is not None:
         from cgsim.control.reference import ScriptedGuidance, WaypointTrajectory
 
-        waypoints = parse_waypoints(request.waypoints, world.altitude_m)
-        waypoints = np.vstack([world.start_w, waypoints])
+        points = request.waypoints.copy()
+        points[np.isnan(points[:, 2]), 2] = world.altitude_m
+        waypoints = np.vstack([world.start_w, points])
         return (
             ScriptedGuidance(WaypointTrajectory(waypoints, max_speed_m_s=1.0)),
             "scripted",
@@ -110,6 +123,7 @@ def make_guidance(request: FlightRequest, world: World):
 
 
 def default_log_path(world: str, planner: str, seed: int) -> Path:
+    """logs/<time>_<world>_<planner>_<seed>.mcap"""
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     safe = re.sub(r"[^A-Za-z0-9_.-]+", "-", Path(world).stem)
     return LOGS_DIR / f"{stamp}_{safe}_{planner}_{seed}.mcap"
@@ -131,9 +145,9 @@ def fly(request: FlightRequest) -> tuple[EpisodeResult, Path | None]:
         )
         log_path.parent.mkdir(parents=True, exist_ok=True)
         recorders.append(McapRecorder(log_path))
-    request.episode.seed = request.seed
     # the recorder adds cgsim_version, git_revision, python and created_utc (record/provenance.py)
     meta = {"planner_config": planner_values, "world_source": world.source, "family": world.family,
             **request.meta}
-    result = run_episode(world, guidance, request.episode, tuple(recorders), planner_name, meta)
+    recorder = TeeRecorder(*recorders)
+    result = run_episode(world, guidance, request.episode, recorder, planner_name, meta)
     return result, log_path

@@ -12,9 +12,9 @@ import math
 import mujoco
 import numpy as np
 
-from cgsim.control.state import DroneState, VehicleParams
 from cgsim.errors import ConfigError
 from cgsim.sim import constants as C
+from cgsim.types import DroneState, VehicleParams
 from cgsim.world.spec import World
 
 _NOISE_BLOCK = 4096  # motor-noise samples drawn per refill (one rng call per 8 s of flight)

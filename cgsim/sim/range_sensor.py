@@ -22,8 +22,8 @@ import mujoco
 import numpy as np
 
 from cgsim.errors import ConfigError
-from cgsim.mapping.observation import Beams2D
 from cgsim.sim.constants import DRONE_BODY
+from cgsim.types import Beams2D
 from cgsim.world.extrude import OBSTACLE_GEOM_GROUP
 
 

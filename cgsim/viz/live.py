@@ -1,8 +1,9 @@
-"""``LiveViewer``: a ``Recorder`` that draws a flight while it is flown.
+"""``LiveViewer``: a ``cgsim.run.recorder.Recorder`` that draws a flight while it is flown.
 
-Hand it to the episode loop next to (or instead of) an ``McapRecorder``. Updates are throttled on
-the wall clock so that a viewer never slows the loop down much: the drone at ``max_fps``, map
-layers every ``grid_period_s``, plots every ``plot_period_s``.
+Hand it to the episode loop instead of an ``McapRecorder``, or next to one through
+``cgsim.run.recorder.TeeRecorder`` (as ``cgsim fly --viser`` does). Updates are throttled on the
+wall clock so that a viewer never slows the loop down much: the drone at ``max_fps``, map layers
+every ``grid_period_s``, plots every ``plot_period_s``.
 """
 
 from __future__ import annotations

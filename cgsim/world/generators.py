@@ -16,10 +16,12 @@ always gives the same map; different seeds give different layouts.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from cgsim.errors import ConfigError
+from cgsim.tables import from_table
 from cgsim.world.gen.common import MIN_GAP_M
 from cgsim.world.gen.dead_end import DeadEndParams, dead_end_endpoints, generate_dead_end
 from cgsim.world.gen.forest import ForestParams, generate_forest
@@ -27,7 +29,7 @@ from cgsim.world.gen.rooms import RoomsParams, generate_rooms
 from cgsim.world.gen.street_blocks import StreetBlocksParams, generate_street_blocks
 from cgsim.world.grid import OccupancyMap
 
-_GENERATORS: dict[str, tuple[Callable[..., np.ndarray], type]] = {
+_GENERATORS: dict[str, tuple[Callable[[int, Any], np.ndarray], type]] = {
     "dead_end": (generate_dead_end, DeadEndParams),
     "street_blocks": (generate_street_blocks, StreetBlocksParams),
     "rooms": (generate_rooms, RoomsParams),
@@ -42,15 +44,19 @@ PARAMS_BY_KIND: dict[str, type] = {k: v[1] for k, v in _GENERATORS.items()}
 
 
 def generate(kind: str, seed: int, **params: object) -> OccupancyMap:
-    """A seeded map of ``kind``, origin (0, 0); unknown kinds or parameters raise ConfigError."""
+    """A seeded map of ``kind``, origin (0, 0); unknown kinds or parameters raise ConfigError.
+
+    ``params`` are read like a TOML table (:func:`cgsim.tables.from_table`): an unknown key, a
+    wrong type or an out-of-range value names the field.
+    """
     if kind not in _GENERATORS:
         raise ConfigError(f"unknown generator kind {kind!r}; known: {list(GENERATOR_KINDS)}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
         raise ConfigError(f"generator {kind!r}: seed must be an integer, got {seed!r}")
     fn, cls = _GENERATORS[kind]
-    occ = fn(int(seed), **params)
-    resolution_m = float(params.get("resolution_m", cls.resolution_m))  # type: ignore[arg-type]
-    return OccupancyMap(occ, resolution_m, (0.0, 0.0), name=f"{kind}(seed={seed})")
+    p = from_table(cls, params, where=f"generator {kind!r}")
+    occ = fn(int(seed), p)
+    return OccupancyMap(occ, p.resolution_m, (0.0, 0.0), name=f"{kind}(seed={seed})")
 
 
 __all__ = [

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from cgsim.planning import ItbrGuidance, load_planner_config
-from cgsim.record.protocol import NullRecorder
 from cgsim.run.episode import EpisodeConfig, run_episode
+from cgsim.run.recorder import NullRecorder
 from cgsim.world.presets import load_world
 
 pytestmark = pytest.mark.slow
@@ -39,8 +39,7 @@ def _fly(planner: str):
     world = dataclasses.replace(load_world("dead_end"), time_limit_s=FLIGHT_S)
     guidance = ItbrGuidance(load_planner_config(planner))
     rec = KeepingRecorder()
-    result = run_episode(world, guidance, EpisodeConfig(seed=0), recorders=(rec,),
-                         planner_name=planner)
+    result = run_episode(world, guidance, EpisodeConfig(seed=0), recorder=rec, planner_name=planner)
     return world, guidance, rec, result
 
 

@@ -143,11 +143,12 @@ def test_fly_command_prints_the_json_summary() -> None:
     lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stdout  # one JSON line, nothing else on stdout
     summary = json.loads(lines[0])
-    for key in ("planner", "success", "reason", "path_length_m", "flight_time_s",
+    for key in ("planner", "success", "outcome", "path_length_m", "flight_time_s",
                 "explored_area_m2", "spl", "final_dist_to_goal_m", "n_replans", "wall_time_s"):
         assert key in summary, (key, summary)
     assert summary["planner"] == "cn"
-    assert summary["success"] is True and summary["reason"] == "goal"
+    assert summary["success"] is True and summary["outcome"] == "goal"
+    assert "reason" not in summary  # the outcome says it once
     # the same seeded flight as in-process (seed 0): measured 26.56 m, 28.38 s, SPL 0.744
     ref = _flight("dead_end", "cn").summary()
     for key in ("path_length_m", "flight_time_s", "spl", "n_replans", "explored_area_m2"):

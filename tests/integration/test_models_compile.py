@@ -10,10 +10,11 @@ mujoco = pytest.importorskip("mujoco")
 
 from cgsim.control.reference import step_reference  # noqa: E402
 from cgsim.control.se3 import Se3Controller  # noqa: E402
-from cgsim.control.state import VehicleParams  # noqa: E402
 from cgsim.sim import constants as C  # noqa: E402
 from cgsim.sim.drone import DroneSim, vehicle_params_from_model  # noqa: E402
 from cgsim.sim.scene import build_model  # noqa: E402
+from cgsim.types import VehicleParams  # noqa: E402
+from cgsim.world import presets  # noqa: E402
 from cgsim.world.grid import OccupancyMap  # noqa: E402
 from cgsim.world.spec import World  # noqa: E402
 
@@ -145,13 +146,10 @@ def test_min_clearance_to_pillar():
 
 
 def test_every_world_preset_compiles_and_hovers():
-    presets = pytest.importorskip(
-        "cgsim.world.presets", reason="world presets (cgsim.world.presets) not written yet"
-    )
     from cgsim.errors import CgsimError
     from cgsim.paths import shared_maps_dir
 
-    names = [getattr(p, "name", p) for p in presets.list_presets()]
+    names = [p.name for p in presets.list_presets()]
     assert names
     missing = []
     for name in names:

@@ -1,8 +1,9 @@
 """Refactor guard: seeded flights give the summaries recorded before the code was restructured.
 
 ``tests/data/refactor_guard.json`` was written by flying each case with the code as it stood before
-the "one way to do each thing" refactor. A pure refactor must reproduce every number (the flights are
-deterministic per seed); a deliberate behaviour change updates the file in the same commit and says so.
+the "one way to do each thing" refactor. A pure refactor must reproduce every number (the flights
+are deterministic per seed); a deliberate behaviour change updates the file in the same commit and
+says so.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from cgsim.commands.fly import parse_waypoints
 from cgsim.paths import shared_maps_dir
 from cgsim.run.flight import FlightRequest, fly
 
@@ -22,6 +24,10 @@ SHARED_WORLDS = {"berlin_crop"}
 
 
 def _request(case: dict) -> FlightRequest:
+    """The typed request of a recorded case (its waypoints are stored as the CLI's string)."""
+    case = dict(case)
+    if "waypoints" in case:
+        case["waypoints"] = parse_waypoints(case["waypoints"])
     return FlightRequest(log_path="", **case)
 
 

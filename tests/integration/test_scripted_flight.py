@@ -13,8 +13,9 @@ from scipy import ndimage
 from cgsim.paths import shared_maps_dir
 from cgsim.run.flight import FlightRequest, fly
 
-# around the north arm of the default world's U, then down to the goal (clearance >= 1 m)
-AROUND_THE_U = "4,16.3;12,16.3;18,16;21,12"
+# around the north arm of the default world's U, then down to the goal (clearance >= 1 m),
+# at flight altitude
+AROUND_THE_U = np.array([[4, 16.3], [12, 16.3], [18, 16], [21, 12]])
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +50,8 @@ def test_context_from_a_real_flight_matches_the_truth(around_the_u):
 
 def test_waypoint_into_an_obstacle_ends_in_collision():
     # straight east from the start into the U's bottom wall
-    result, _ = fly(FlightRequest(world="dead_end", waypoints="16,12", log_path=""))
+    into_the_wall = np.array([[16.0, 12.0]])
+    result, _ = fly(FlightRequest(world="dead_end", waypoints=into_the_wall, log_path=""))
     assert result.outcome == "collision"
     assert 10.0 <= result.path_length_m <= 13.5  # the wall is ~12 m east: measured 12.5 m
 

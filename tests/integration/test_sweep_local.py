@@ -16,10 +16,11 @@ from pathlib import Path
 
 import pytest
 
-from cgsim.experiments.config import WorldEntry, load_sweep_config
+from cgsim.experiments.config import load_sweep_config
 from cgsim.experiments.episodes import EpisodeSpec, plan_episodes
 from cgsim.experiments.results import read_rows
 from cgsim.experiments.runner import SweepOptions, run_local, run_sweep
+from cgsim.world.schema import MapSpec, WorldSpec
 
 pytestmark = pytest.mark.slow
 
@@ -62,21 +63,8 @@ name = "small_b"
 N_EPISODES = 8
 
 
-def _flights_available() -> str | None:
-    try:
-        from cgsim.planning import ItbrGuidance  # noqa: F401
-        from cgsim.run.flight import make_guidance  # noqa: F401
-        from cgsim.sim.scene import build_model  # noqa: F401
-    except ImportError as exc:
-        return f"closed-loop flights not available yet: {exc}"
-    return None
-
-
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> Path:
-    reason = _flights_available()
-    if reason:
-        pytest.skip(reason)
     root = tmp_path_factory.mktemp("sweep")
     (root / "small_a.toml").write_text(WORLD_A)
     (root / "small_b.toml").write_text(WORLD_B)
@@ -158,8 +146,8 @@ def test_failing_episode_is_recorded_and_sweep_goes_on(study):
     specs = plan_episodes(load_sweep_config(study))
     bad = EpisodeSpec(
         "tiny",
-        WorldEntry(
-            name="gone", map="missing.map", resolution_m=0.2, start=(1.0, 1.0), goal=(2.0, 2.0)
+        WorldSpec(
+            start=(1.0, 1.0), goal=(2.0, 2.0), map=MapSpec(file="missing.map"), name="gone"
         ),
         "cn",
         0,

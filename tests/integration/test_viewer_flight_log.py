@@ -7,7 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
+from cgsim.control.reference import ScriptedGuidance, WaypointTrajectory
 from cgsim.record import McapRecorder, read_log
+from cgsim.run.episode import EpisodeConfig, run_episode
+from cgsim.run.recorder import TeeRecorder
 from cgsim.viz.live import LiveViewer
 from cgsim.viz.server import ViewerConfig
 
@@ -15,8 +18,6 @@ pytestmark = pytest.mark.slow
 
 
 def test_real_flight_round_trip(tmp_path):
-    episode = pytest.importorskip("cgsim.run.episode", reason="episode loop not built yet")
-    from cgsim.control.reference import ScriptedGuidance, WaypointTrajectory
     from cgsim.world.presets import load_world
 
     world = load_world("dead_end")
@@ -27,10 +28,9 @@ def test_real_flight_round_trip(tmp_path):
     path = tmp_path / "flight.mcap"
     live = LiveViewer(ViewerConfig(port=0))
     try:
-        cfg = episode.EpisodeConfig(seed=4)
-        result = episode.run_episode(
-            world, guidance, cfg, (McapRecorder(path), live), "scripted", {"note": "test"}
-        )
+        cfg = EpisodeConfig(seed=4)
+        recorder = TeeRecorder(McapRecorder(path), live)
+        result = run_episode(world, guidance, cfg, recorder, "scripted", {"note": "test"})
         for name in ("/world/obstacles", "/drone", "/scan/hits", "/grids/context"):
             assert live.scene.server.scene.get_handle_by_name(name) is not None, name
     finally:

@@ -8,8 +8,9 @@ import urllib.request
 import numpy as np
 import pytest
 
-from cgsim.record import McapRecorder, TeeRecorder, read_log
+from cgsim.record import McapRecorder, read_log
 from cgsim.record.synthetic import SyntheticFlightConfig, replay_events, synthetic_events
+from cgsim.run.recorder import TeeRecorder
 from cgsim.viz.live import LiveViewer
 from cgsim.viz.replay import ReplayConfig, ReplayViewer
 from cgsim.viz.server import ViewerConfig

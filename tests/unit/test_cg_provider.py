@@ -2,18 +2,21 @@
 
 Contexts come from grid ray casts (the sensor's beams, no MuJoCo) on the ``dead_end`` preset.
 Most tests use the cheap ``nearest`` predictor; one runs the committed diffusion checkpoint
-through a whole ``ItbrGuidance.update``. ~3 s (~7 s on loaded cores).
+through a whole ``ItbrGuidance.update``; two check what ``update`` reports. ~3 s (~7 s on
+loaded cores).
 """
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
-from cgsim.control.state import DroneState
+from cgsim.control.reference import ScriptedGuidance, step_reference
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
-from cgsim.mapping.observation import Beams2D, Observation
+from cgsim.mapping.observation import Observation
 from cgsim.mapping.raycast import raycast_grid
 from cgsim.planning import ItbrGuidance, load_planner_config
 from cgsim.planning.cg_provider import (
@@ -22,6 +25,8 @@ from cgsim.planning.cg_provider import (
     make_cg_provider,
     prediction_windows,
 )
+from cgsim.planning.maps import PredictingProvider
+from cgsim.types import Beams2D, DroneState, GuidanceOutput
 from cgsim.world.presets import load_world
 
 ANGLES = np.linspace(0.0, 2 * np.pi, 360, endpoint=False)
@@ -130,16 +135,18 @@ def test_windows_towards_goal_inside_the_map(world):
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"k": 0}, "k = 0"),
-        ({"n_windows": 3}, "n_windows = 3"),
-        ({"confidence_threshold": 0.0}, "confidence_threshold = 0.0"),
-        ({"predictor": "crystal_ball"}, "predictor = 'crystal_ball'"),
-        ({"horizon": 3}, "unknown keys ['horizon']"),
+        ({"k": 0}, "cg planner: field 'provider_options.k' = 0: must be >= 1"),
+        ({"k": "4"}, "field 'provider_options.k' = '4': must be an integer"),
+        ({"n_windows": 3}, "field 'provider_options.n_windows' = 3: must be one of [1, 2]"),
+        ({"confidence_threshold": 0.0}, "field 'provider_options.confidence_threshold' = 0.0"),
+        ({"predictor": "crystal_ball"}, "field 'provider_options.predictor' = 'crystal_ball'"),
+        ({"horizon": 3}, "unknown field(s) in [provider_options] ['horizon']"),
+        ({"predictor_options": 7}, "field 'provider_options.predictor_options' = 7"),
         ({"predictor": "nearest", "predictor_options": {"bogus": 1}}, "predictor_options"),
     ],
 )
 def test_config_errors_name_the_field(options, message):
-    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ConfigError, match=re.escape(message)):
         make_cg_provider(**options)
 
 
@@ -161,3 +168,35 @@ def test_cg_preset_plans_with_the_diffusion_predictor(world):
     assert plan is not None and np.isfinite(plan.executed_w).all()
     unknown = pred.predicted & ~obs.context.known
     assert 0.0 <= pred.prob[unknown].min() and pred.prob[unknown].max() <= 1.0
+
+
+def test_guidance_output_reports_each_prediction_once(world):
+    """``ItbrGuidance.update`` returns its plan, a new prediction once, and the belief map."""
+    provider = make_cg_provider(predictor="nearest", k=2)
+    assert isinstance(provider, PredictingProvider)
+    guidance = ItbrGuidance(load_planner_config("cg"), provider=provider)
+    guidance.reset(world, np.random.default_rng(0))
+    obs = _observation(world, np.arange(3.0, 8.1, 0.5))
+    pos = np.array([8.0, world.start_xy[1], world.altitude_m])
+    state = DroneState(pos, np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))
+    first = guidance.update(0.0, state, obs)
+    assert first.plan is guidance.last_plan is not None
+    assert first.predicted_occupancy is provider.last_prediction.prob
+    np.testing.assert_array_equal(first.belief_map, provider.belief_map())
+    again = guidance.update(0.0, state, obs)  # nothing new seen, no time passed: no prediction
+    assert provider.n_predictions == 1 and again.predicted_occupancy is None
+    assert again.plan is guidance.last_plan and again.belief_map is not None
+
+
+def test_guidance_without_prediction_reports_only_its_plan(world):
+    guidance = ItbrGuidance(load_planner_config("cn"))
+    assert not isinstance(guidance.provider, PredictingProvider)
+    guidance.reset(world, np.random.default_rng(0))
+    obs = _observation(world, [3.0])
+    pos = np.array([*obs.last_scan.origin_xy, world.altitude_m])
+    state = DroneState(pos, np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))
+    out = guidance.update(0.0, state, obs)
+    assert out.plan is guidance.last_plan is not None
+    assert out.predicted_occupancy is None and out.belief_map is None
+    scripted = ScriptedGuidance(step_reference(world.start_w, np.zeros(3)))
+    assert scripted.update(0.0, state, obs) == GuidanceOutput()

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cgsim.control.mixer import Mixer
-from cgsim.control.state import VehicleParams
 from cgsim.errors import ConfigError
+from cgsim.types import VehicleParams
 
 P = VehicleParams.crazyflie()
 MIX = Mixer(P)

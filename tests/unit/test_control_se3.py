@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from cgsim.control.se3 import Se3Controller, Se3ControllerConfig, Se3Gains
-from cgsim.control.state import DroneState, Setpoint, VehicleParams
 from cgsim.errors import ConfigError
+from cgsim.types import DroneState, Setpoint, VehicleParams
 
 P = VehicleParams.crazyflie()
 CTL = Se3Controller(P)

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import pytest
 
+from cgsim.commands.fly import parse_waypoints, parse_xy
 from cgsim.errors import ConfigError
 from cgsim.run.episode import EpisodeConfig
-from cgsim.run.flight import parse_waypoints, parse_xy
 
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"sensor": "lidar9000"}, "unknown sensor preset 'lidar9000'"),
-        ({"initial_context_fraction": 1.5}, "initial_context_fraction .* got 1.5"),
-        ({"physics_rate_hz": 0.0}, "physics_rate_hz must be > 0, got 0.0"),
-        ({"goal_tolerance_m": -0.1}, "goal_tolerance_m must be > 0, got -0.1"),
+        ({"sensor": "lidar9000"}, "field 'sensor' = 'lidar9000': must be one of"),
+        ({"initial_context_fraction": 1.5}, "'initial_context_fraction' = 1.5: must be <= 1"),
+        ({"physics_rate_hz": 0.0}, "episode: field 'physics_rate_hz' = 0.0: must be > 0"),
+        ({"goal_tolerance_m": -0.1}, "'goal_tolerance_m' = -0.1: must be > 0"),
+        ({"state_log_rate_hz": float("nan")}, "'state_log_rate_hz' = nan: must be a finite"),
     ],
 )
 def test_bad_episode_options_raise(kwargs, match):

@@ -19,11 +19,13 @@ initial_context = [0.0, 0.4]
 preset = "dead_end"
 [[worlds]]
 name = "court"
-map = "shared:movingai/Berlin_0_1024.map"
-resolution_m = 0.2
-crop = [368, 621, 128, 102]
 start = [5.05, 15.34]
 goal = [20.51, 5.01]
+family = "courtyard"
+[worlds.map]
+file = "shared:movingai/Berlin_0_1024.map"
+resolution_m = 0.2
+crop = [368, 621, 128, 102]
 """
 
 
@@ -36,8 +38,9 @@ def write(tmp_path: Path, text: str) -> Path:
 def test_parse_and_expand(tmp_path):
     config = load_sweep_config(write(tmp_path, BASE))
     assert config.seeds == [0, 1, 2]
-    assert config.worlds[1].crop == (368, 621, 128, 102)
-    assert config.worlds[1].family == "real"
+    court = config.worlds[1]
+    assert court.map.crop == (368, 621, 128, 102) and court.map.resolution_m == 0.2
+    assert court.family == "courtyard" and court.source == config.source
     specs = plan_episodes(config, check=False)
     assert len(specs) == 2 * 2 * 3 * 2  # worlds x planners x seeds x fractions
     keys = [s.key for s in specs]
@@ -60,13 +63,17 @@ def test_parse_and_expand(tmp_path):
         (("initial_context = [0.0, 0.4]", "initial_context = [1.5]"), "initial_context"),
         (('name = "t"', 'name = "t"\nworkers = 2'), "unknown field(s) ['workers']"),
         (
-            ('preset = "dead_end"', 'preset = "dead_end"\ncrop = [0, 0, 1, 1]'),
-            "worlds[0]: field(s) ['crop'] only apply",
+            ('preset = "dead_end"', 'preset = "dead_end"\nstart = [0, 0]'),
+            "worlds[0]: field(s) ['start'] cannot be set beside 'preset'",
         ),
-        (("resolution_m = 0.2", "resolution_m = -1"), "worlds[1].resolution_m"),
-        (("crop = [368, 621, 128, 102]", "crop = [368, 621]"), "worlds[1].crop"),
-        (("start = [5.05, 15.34]", 'start = "5,15"'), "worlds[1].start"),
-        (('preset = "dead_end"', "preset = 3"), "worlds[0].preset' must be str"),
+        (("resolution_m = 0.2", "resolution_m = -1"), "'worlds[1].map.resolution_m' = -1"),
+        (("crop = [368, 621, 128, 102]", "crop = [368, 621]"), "'worlds[1].map.crop'"),
+        (("start = [5.05, 15.34]", 'start = "5,15"'), "'worlds[1].start' = '5,15'"),
+        (('family = "courtyard"', 'colour = "red"'), "unknown field(s) in [worlds[1]] ['colour']"),
+        (("[worlds.map]", "[worlds.mapp]"), "unknown field(s) in [worlds[1]] ['mapp']"),
+        (('preset = "dead_end"', "preset = 3"), "'worlds[0].preset' = 3: must be a string"),
+        (('preset = "dead_end"', 'preset = "no_such_world"'), "worlds[0].preset: unknown world"),
+        (('preset = "dead_end"', 'preset = "zz_*"'), "matches no world preset"),
         (('name = "court"\n', 'name = "dead_end"\n'), "duplicate world name"),
     ],
 )
@@ -91,19 +98,19 @@ def test_shipped_studies_parse():
     assert {"dead_ends", "initial_context", "smoke"} <= set(list_studies())
     dead = load_sweep_config("dead_ends")
     assert set(dead.planners) == {"ci", "cn", "cg", "oracle"}
-    courts = [w for w in dead.worlds if w.map is not None]
+    courts = [w for w in dead.worlds if w.family == "courtyard"]
     assert len(courts) >= 6  # + the dead_end* presets: >= 10 maps
+    # the courtyards are cut at the Berlin family scale (0.1 m/cell, world/scales.py)
+    assert all(w.map.file and w.map.resolution_m is None for w in courts)
     ic = load_sweep_config("initial_context")
     assert ic.initial_context == [0.0, 0.2, 0.4, 0.6, 0.8] and ic.planners == ["cg"]
 
 
 def test_registry_checks_fail_before_flights(tmp_path):
-    """Unknown world preset / planner / sensor are caught by plan_episodes, naming the field."""
-    pytest.importorskip("cgsim.world.presets")
+    """An unbuildable world / unknown planner / sensor are caught by plan_episodes, naming them."""
     text = BASE.split("[[worlds]]\nname")[0]  # the preset world only
     cases = [
-        (text.replace('preset = "dead_end"', 'preset = "no_such_world"'), "worlds[0]"),
-        (text.replace('preset = "dead_end"', 'preset = "zz_*"'), "matches no world preset"),
+        (BASE.replace("[368, 621, 128, 102]", "[1000, 621, 128, 102]"), "world 'court'"),
         (text.replace('"cn"]', '"no_such_planner"]'), "planners[1]: unknown planner preset"),
         (text.replace('name = "t"', 'name = "t"\nsensor = "sonar"'), "field 'sensor'"),
     ]
@@ -115,8 +122,7 @@ def test_registry_checks_fail_before_flights(tmp_path):
 
 
 def test_glob_expands_dead_end_presets(tmp_path):
-    pytest.importorskip("cgsim.world.presets")
-    from cgsim.experiments.episodes import preset_names
+    from cgsim.world.presets import preset_names
 
     config = load_sweep_config(
         write(
@@ -132,10 +138,28 @@ def test_glob_expands_dead_end_presets(tmp_path):
     assert len(names) >= 2
 
 
+def test_preset_entries_are_world_specs_with_overrides(tmp_path):
+    """A preset entry is the preset's own spec (the same schema), its overrides applied; a glob
+    does not repeat a preset named explicitly; the study's time limit fills in the rest."""
+    from cgsim.world.presets import world_spec
+
+    body = BASE.split("[[worlds]]\nname")[0].replace(
+        'preset = "dead_end"', 'preset = "dead_end"\nfamily = "trap"\ntime_limit_s = 99'
+    )
+    body = body.replace('name = "t"', 'name = "t"\ntime_limit_s = 50')
+    body += '[[worlds]]\npreset = "dead_end*"\n'
+    config = load_sweep_config(write(tmp_path, body))
+    first = config.worlds[0]
+    assert first.family == "trap" and first.time_limit_s == 99
+    assert first.map == world_spec("dead_end").map
+    assert [w.name for w in config.worlds].count("dead_end") == 1
+    assert {w.time_limit_s for w in config.worlds[1:]} == {50}
+
+
 def test_every_shipped_study_plans_its_episodes():
     """Each shipped study's worlds, planners and sensor check out before any flight."""
-    from cgsim.experiments.episodes import build_world, plan_episodes
     from cgsim.paths import shared_maps_dir
+    from cgsim.world.build import build_world
 
     if not shared_maps_dir().exists():
         pytest.skip(f"shared maps absent ({shared_maps_dir()}): the courtyards are cut from them")
@@ -145,6 +169,7 @@ def test_every_shipped_study_plans_its_episodes():
     config = load_sweep_config("dead_ends_quick")
     court = next(w for w in config.worlds if w.name == "berlin_court_0")
     # a world's own time limit wins over the study's 60 s
-    assert build_world(court, config.time_limit_s).time_limit_s == 120
+    assert build_world(court).time_limit_s == 120
+    assert build_world(court).map.resolution == 0.1  # Berlin's family scale
     specs = plan_episodes(config)
-    assert {s.time_limit_s for s in specs if "court" not in s.key} == {60}
+    assert {s.world.time_limit_s for s in specs if "court" not in s.key} == {60}

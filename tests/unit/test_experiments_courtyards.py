@@ -22,7 +22,7 @@ def u_map(with_back_arm: bool = True) -> OccupancyMap:
 
 
 def test_finds_the_u_with_start_at_the_mouth_and_goal_behind():
-    search = CourtyardSearch(reach_m=8.0, min_blocked=10, max_crop_cells=150)
+    search = CourtyardSearch(reach_m=8.0, min_blocked=10, max_crop_m=30.0)
     found = find_courtyards(u_map(), search, limit=3)
     assert len(found) >= 1
     court = found[0]
@@ -35,5 +35,5 @@ def test_finds_the_u_with_start_at_the_mouth_and_goal_behind():
 
 
 def test_an_open_channel_is_not_a_courtyard():
-    search = CourtyardSearch(reach_m=8.0, min_blocked=10, max_crop_cells=150)
+    search = CourtyardSearch(reach_m=8.0, min_blocked=10, max_crop_m=30.0)
     assert find_courtyards(u_map(with_back_arm=False), search, limit=3) == []

@@ -10,6 +10,7 @@ import pytest
 from cgsim.experiments.aggregate import aggregate, resample_series
 from cgsim.experiments.report import render_tables, write_report
 from cgsim.experiments.worker import decimate_path
+from cgsim.world.presets import world_spec
 
 
 def synthetic_row(
@@ -44,8 +45,8 @@ def synthetic_row(
             "seed": seed,
             "initial_context_fraction": ic,
             "family": family,
-            "world_entry": {"name": world, "preset": world},
-            "study_file": "",
+            "world_spec": world_spec(world).key_table,
+            "world_source": str(world_spec(world).source),
         },
         "summary": {"path_length_m": length + seed, "spl": 0.9 if outcome == "goal" else 0.0},
         "series": series,
@@ -117,7 +118,6 @@ def test_resample_holds_last_value():
 
 
 def test_write_report(tmp_path):
-    pytest.importorskip("cgsim.world.presets")
     results = tmp_path / "r.jsonl"
     results.write_text("".join(json.dumps(r) + "\n" for r in rows_fixture()))
     md = write_report(results, tmp_path / "rep")

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cgsim.mapping.context import FREE, OCCUPIED, UNKNOWN, ContextMap
-from cgsim.mapping.observation import Beams2D
 from cgsim.mapping.traverse import beam_cells
+from cgsim.types import Beams2D
 
 RES = 0.2
 

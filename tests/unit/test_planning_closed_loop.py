@@ -12,15 +12,14 @@ from functools import cache
 import numpy as np
 import pytest
 
-from cgsim.control.state import DroneState
 from cgsim.mapping import ContextMap, raycast_grid
-from cgsim.mapping.observation import Beams2D, Observation
+from cgsim.mapping.observation import Observation
 from cgsim.planning.config import load_planner_config
 from cgsim.planning.fields import obstacle_distance_m
 from cgsim.planning.itbr import ItbrGuidance
+from cgsim.types import Beams2D, DroneState
+from cgsim.world import generators
 from cgsim.world.spec import World
-
-generators = pytest.importorskip("cgsim.world.generators", reason="world generators not built yet")
 
 DT_S = 0.02
 BEAMS = np.linspace(-np.pi, np.pi, 180, endpoint=False)

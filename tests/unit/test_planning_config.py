@@ -5,8 +5,18 @@ from pathlib import Path
 import pytest
 
 from cgsim.errors import ConfigError
-from cgsim.planning.config import ItbrConfig, list_planner_presets, load_planner_config
+from cgsim.paths import PLANNERS_DIR
+from cgsim.planning.config import (
+    ItbrConfig,
+    RewardConfig,
+    RrtConfig,
+    SamplerConfig,
+    config_from_dict,
+    list_planner_presets,
+    load_planner_config,
+)
 from cgsim.planning.itbr import ItbrGuidance
+from cgsim.tables import read_toml
 
 
 def test_presets_listed_and_loadable():
@@ -19,6 +29,30 @@ def test_presets_listed_and_loadable():
         assert cfg.sampler.num_samples == 100
         assert cfg.limits.speed_max_m_s == pytest.approx(1.0)
         assert cfg.replan_period_s == pytest.approx(0.1)
+
+
+def test_presets_state_only_what_differs_from_the_defaults():
+    defaults = ItbrConfig().to_dict()
+    for name in list_planner_presets():
+        raw = read_toml(PLANNERS_DIR / f"{name}.toml")
+        assert set(raw) <= {"name", "description", "provider", "provider_options"}, name
+        assert load_planner_config(name).to_dict() == {**defaults, **raw}
+
+
+def test_to_dict_round_trips():
+    cfg = load_planner_config("cg")
+    assert config_from_dict(cfg.to_dict()) == cfg
+
+
+def test_config_built_in_code_is_checked():
+    with pytest.raises(ConfigError, match=r"field 'sampler.beta' = -1.0: must be > 0"):
+        SamplerConfig(beta=-1.0)
+    rrt = RrtConfig()
+    object.__setattr__(rrt, "goal_bias", 2.0)  # past the sub-config's own check
+    with pytest.raises(ConfigError, match=r"planner 'cn': field 'rrt.goal_bias' = 2.0: must be <="):
+        ItbrConfig(rrt=rrt)
+    with pytest.raises(ConfigError, match=r"'reward.safe_distance_m' = 0.1: must exceed"):
+        ItbrConfig(reward=RewardConfig(safe_distance_m=0.1))
 
 
 def test_load_by_path_equals_by_name(tmp_path: Path):
@@ -57,7 +91,7 @@ def test_out_of_range_or_wrong_type_names_file_field_value(tmp_path, text, field
 
 
 def test_unknown_key_and_table(tmp_path):
-    with pytest.raises(ConfigError, match=r"bad\.toml.*sampler\.temperature"):
+    with pytest.raises(ConfigError, match=r"bad\.toml: unknown field.*\[sampler\] \['temperature"):
         load_planner_config(_write(tmp_path, "[sampler]\ntemperature = 1.0\n"))
     with pytest.raises(ConfigError, match=r"bad\.toml.*'colour'"):
         load_planner_config(_write(tmp_path, 'colour = "red"\n'))

@@ -6,48 +6,45 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from cgsim.errors import ConfigError, MapFormatError
+from cgsim.errors import CgsimError, ConfigError
 from cgsim.paths import PREDICTOR_DIR, shared_maps_dir
 from cgsim.predict.config import from_dict, load_config
 from cgsim.predict.dataset import cut_tiles, load_split
 from cgsim.predict.masks import random_walk_context
-from cgsim.predict.sources import (
-    SourceMap,
-    read_houseexpo,
-    read_movingai,
-    real_map_files,
-    resample,
-)
+from cgsim.predict.sources import SourceMap, load_real_map, real_map_files
+from cgsim.world.grid import OccupancyMap
+from cgsim.world.ops import resample
 
 
-def test_movingai_reader_flips_rows_to_south_first(tmp_path):
-    p = tmp_path / "t.map"
+def test_real_maps_are_read_by_the_world_loaders(tmp_path):
+    """A Moving AI file at its family scale (rows flipped south-first); a HouseExpo render cropped
+    to its plan at its metric scale; both resampled to the flying scale."""
+    p = tmp_path / "room-64-64-8.map"  # 0.4 m/cell in the scale table
     p.write_text("type octile\r\nheight 2\r\nwidth 3\r\nmap\r\n@..\r\n.T.\r\n")
-    occ = read_movingai(p)
-    assert occ.tolist() == [[False, True, False], [True, False, False]]  # row 0 = south
+    src = load_real_map(p, 0.2)
+    assert src.native_cell_m == 0.4 and src.family == "movingai"
+    assert src.occupied.shape == (4, 6)
+    assert src.occupied[::2, ::2].tolist() == [[False, True, False], [True, False, False]]
     (tmp_path / "bad.map").write_text("type octile\nheight 5\nwidth 3\nmap\n...\n")
-    with pytest.raises(MapFormatError, match="bad.map"):
-        read_movingai(tmp_path / "bad.map")
-
-
-def test_houseexpo_reader_crops_padding(tmp_path):
-    img = np.full((20, 30), 128, np.uint8)
-    img[5:10, 4:12] = 255
-    img[5, 4:12] = 0  # top wall of the plan
+    with pytest.raises(CgsimError, match="bad.map"):
+        load_real_map(tmp_path / "bad.map", 0.2)
+    img = np.full((40, 60), 128, np.uint8)
+    img[10:30, 8:40] = 255
+    img[10, 8:40] = 0  # top wall of the plan
     Image.fromarray(img).save(tmp_path / "h.png")
-    occ = read_houseexpo(tmp_path / "h.png")
-    assert occ.shape == (5, 8)
-    assert occ[-1].all() and not occ[:-1].any()  # file top row is north = last row here
+    house = load_real_map(tmp_path / "h.png", 0.2)
+    assert house.family == "houseexpo" and house.native_cell_m > 0
+    assert house.occupied[-1].all() and not house.occupied[0].all()  # north wall on the last row
 
 
 def test_resample_keeps_thin_walls_and_sizes():
     occ = np.zeros((40, 40), bool)
     occ[:, 20] = True  # a 1-cell wall at 0.05 m/cell = 0.05 m thick
-    small = resample(occ, 0.05, 0.2)
+    small = resample(OccupancyMap(occ, 0.05), 0.2).occupied
     assert small.shape == (10, 10)
     assert small[:, 5].all() and small.sum() == 10
-    big = resample(occ, 0.4, 0.2)
-    assert big.shape == (80, 80) and big[:, 40:42].all()
+    big = resample(OccupancyMap(occ, 0.4), 0.2).occupied
+    assert big.shape == (80, 80) and big[:, 40:42].all() and big.sum() == 160
 
 
 def test_walk_context_agrees_with_truth():
@@ -75,7 +72,7 @@ def test_cut_tiles_pads_small_maps():
 
 
 def test_config_unknown_keys_and_bad_values(tmp_path):
-    with pytest.raises(ConfigError, match="unknown key"):
+    with pytest.raises(ConfigError, match="unknown (key|field)"):
         from_dict({"train": {"stepz": 3}})
     with pytest.raises(ConfigError, match="sampler.steps"):
         from_dict({"sampler": {"steps": 60}})

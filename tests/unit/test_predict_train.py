@@ -1,11 +1,23 @@
-"""A tiny training run lowers the loss; training resumes from its checkpoint."""
+"""A tiny training run lowers the loss; training resumes from its checkpoint; the config reader."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 import torch
 
-from cgsim.predict.config import ModelConfig
+from cgsim.errors import ConfigError
+from cgsim.paths import PROJECT_DIR
+from cgsim.predict.config import (
+    ModelConfig,
+    PredictorConfig,
+    SamplerConfig,
+    from_dict,
+    load_config,
+    to_dict,
+)
 from cgsim.predict.dataset import cut_tiles
 from cgsim.predict.model import DenoiserUNet
 from cgsim.predict.sources import SourceMap
@@ -55,3 +67,46 @@ def test_augment_applies_the_same_transform_to_truth_and_context():
     t, c = augment(truth, ctx, np.random.default_rng(0))
     assert np.array_equal(c == 1, t) and (t.sum(axis=(1, 2)) == 1).all()
     assert len({tuple(np.argwhere(x)[0]) for x in t}) > 1  # not all the same transform
+
+
+def test_committed_train_config_loads_and_round_trips():
+    cfg = load_config(PROJECT_DIR / "models/predictor/train.toml")
+    assert (cfg.train.steps, cfg.train.threads, cfg.train.lr) == (6000, 1, 2e-3)
+    assert cfg.model == ModelConfig() and cfg.sampler == SamplerConfig()
+    assert from_dict(to_dict(cfg)) == cfg
+    assert load_config(None) == PredictorConfig()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('[train]\nlr = "fast"\n', "field 'train.lr' = 'fast': must be a number"),
+        ("[train]\nthreads = 0\n", "field 'train.threads' = 0: must be >= 1"),
+        ("[train]\nckpt_every = 0\n", "field 'train.ckpt_every' = 0: must be >= 1"),
+        ('[train]\nsteps = "ten"\n', "field 'train.steps' = 'ten': must be an integer"),
+        ("[sampler]\nsteps = 51\n", "field 'sampler.steps' = 51: must be <= 50"),
+        ("[sampler]\neta = nan\n", "field 'sampler.eta' = nan: must be a finite number"),
+        ("[sampler]\nstride = 80\n", "field 'sampler.stride' = 80: must be <= model.tile = 64"),
+        ("[model]\ntile = 60\n", "field 'model.tile' = 60: must be a multiple of 8"),
+        ("[modle]\ntile = 64\n", "unknown field(s) ['modle']"),
+        ("[train]\nsped = 1\n", "unknown field(s) in [train] ['sped']"),
+        ("train = 3\n", "field 'train' = 3: must be a table"),
+    ],
+)
+def test_bad_config_names_file_and_field(tmp_path: Path, text: str, message: str):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(err.value).startswith(f"{path}: ") and message in str(err.value)
+
+
+def test_changed_config_is_checked_again():
+    cfg = PredictorConfig()
+    cfg.train.steps = 0  # as ``cgsim predictor train --steps 0`` does
+    with pytest.raises(ConfigError, match="--steps: field 'train.steps' = 0: must be >= 1"):
+        cfg.validate("--steps")
+    with pytest.raises(ConfigError, match="predictor config: field 'sampler.eta' = 2.0"):
+        SamplerConfig(eta=2.0)
+    with pytest.raises(ConfigError, match="no such predictor config file"):
+        load_config("no/such/train.toml")

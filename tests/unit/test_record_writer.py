@@ -8,8 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cgsim.errors import ConfigError
-from cgsim.record import McapRecorder, NullRecorder, Recorder, RecorderConfig, TeeRecorder, read_log
+from cgsim.record import McapRecorder, RecorderConfig, read_log
 from cgsim.record.scan_plane import fit_scan_plane, quat_wxyz_to_rotation, rotation_to_quat_wxyz
+from cgsim.run.recorder import NullRecorder, Recorder, TeeRecorder
 from cgsim.world.grid import OccupancyMap
 
 MAP = OccupancyMap(np.eye(8, dtype=bool), 0.5, (1.0, -2.0), "diag")

@@ -7,6 +7,7 @@ import pytest
 from scipy import ndimage
 
 from cgsim.errors import ConfigError
+from cgsim.world.gen.rooms import RoomsParams
 from cgsim.world.generators import GENERATOR_KINDS, dead_end_endpoints, generate
 from cgsim.world.ops import inflate
 
@@ -73,13 +74,27 @@ def test_resolution_and_size_params() -> None:
 def test_bad_kind_and_params_raise() -> None:
     with pytest.raises(ConfigError, match="unknown generator kind 'maze'"):
         generate("maze", 0)
-    with pytest.raises(ConfigError, match=r"unknown parameter\(s\) \['wdith_m'\]"):
+    with pytest.raises(ConfigError, match=r"generator 'forest': unknown field\(s\) \['wdith_m'\]"):
         generate("forest", 0, wdith_m=3.0)
-    with pytest.raises(ConfigError, match="u_width_m=0.5"):
+    with pytest.raises(ConfigError, match=r"unknown field\(s\) \['params'\]"):
+        generate("forest", 0, params=7)
+    with pytest.raises(ConfigError, match="field 'u_width_m' = 0.5: must be >= 1.2"):
         generate("dead_end", 0, u_width_m=0.5)
-    with pytest.raises(ConfigError, match="street_min_m=1.0"):
+    with pytest.raises(ConfigError, match="field 'lip_m' = 2.5: leaves a mouth narrower"):
+        generate("dead_end", 0, lip_m=2.5)  # a cross-field check
+    with pytest.raises(ConfigError, match="field 'street_min_m' = 1.0"):
         generate("street_blocks", 0, street_min_m=1.0)
-    with pytest.raises(ConfigError, match="must be a number"):
+    with pytest.raises(ConfigError, match="field 'size_m' = 'big': must be a number"):
         generate("rooms", 0, size_m="big")
+    with pytest.raises(ConfigError, match="field 'n_clutter' = 2.5: must be an integer"):
+        generate("dead_end", 0, n_clutter=2.5)
+    with pytest.raises(ConfigError, match="field 'size_m' = inf: must be a finite number"):
+        generate("forest", 0, size_m=float("inf"))
     with pytest.raises(ConfigError, match="seed must be an integer"):
         generate("rooms", 1.5)  # type: ignore[arg-type]
+
+
+def test_params_built_in_code_are_checked() -> None:
+    with pytest.raises(ConfigError, match="generator 'rooms': field 'stop_prob' = 1.5: must be <="):
+        RoomsParams(stop_prob=1.5)
+    assert generate("rooms", 0, size_m=24).occupied.shape == (120, 120)  # an int is a number

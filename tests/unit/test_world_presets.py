@@ -12,10 +12,12 @@ import pytest
 from cgsim.cli import main
 from cgsim.errors import ConfigError, WorldError
 from cgsim.paths import shared_maps_dir
+from cgsim.run.flight import map_file_spec
+from cgsim.world.build import build_world
 from cgsim.world.formats import save_map
 from cgsim.world.generators import generate
 from cgsim.world.ops import inflate, reachable
-from cgsim.world.presets import DEFAULT_WORLD, list_presets, load_world, world_from_map_file
+from cgsim.world.presets import DEFAULT_WORLD, list_presets, load_world
 
 HAVE_SHARED = (shared_maps_dir() / "movingai" / "Berlin_0_1024.map").is_file()
 PRESETS = [p.name for p in list_presets()]
@@ -94,8 +96,8 @@ def test_toml_path_and_relative_map_file(tmp_path: Path) -> None:
     ("edit", "error", "message"),
     [
         (("family", "colour = 1\nfamily"), ConfigError, r"unknown field\(s\) \['colour'\]"),
-        (("start = [3.0, 12.0]\n", ""), ConfigError, "missing field 'start'"),
-        (("[3.0, 12.0]", '"west"'), ConfigError, "field 'start' = 'west' must be"),
+        (("start = [3.0, 12.0]\n", ""), ConfigError, r"missing field\(s\) \['start'\]"),
+        (("[3.0, 12.0]", '"west"'), ConfigError, "field 'start' = 'west': must be"),
         (
             ("[21.0, 12.0]", "[15.6, 12.0]"),
             WorldError,
@@ -106,7 +108,10 @@ def test_toml_path_and_relative_map_file(tmp_path: Path) -> None:
             WorldError,
             r"goal \(40.00, 12.00\) m is outside the map",
         ),
-        (("seed = 0", "seed = 0.5"), ConfigError, "'map.seed' = 0.5 must be an integer"),
+        (("seed = 0", "seed = 0.5"), ConfigError, "'map.seed' = 0.5: must be an integer"),
+        (("seed = 0", "seed = 0\ncrop = [0, 0, 1, 1]"), ConfigError, "only apply to a map 'file'"),
+        (('generator = "dead_end"', 'file = "x.map"'), ConfigError, "only apply to a 'generator'"),
+        (('generator = "dead_end"\n', ""), ConfigError, "exactly one of 'generator'"),
         (('"dead_end"\nseed', '"maze"\nseed'), ConfigError, "'map.generator' = 'maze'"),
         (("size_m", "sise_m"), ConfigError, r"\[map.params\].*'sise_m'"),
         (('description = "test"', "description = 3"), ConfigError, "'description' = 3"),
@@ -141,11 +146,24 @@ def test_unknown_preset_lists_known() -> None:
 
 def test_world_from_map_file(tmp_path: Path) -> None:
     save_map(generate("rooms", 0), tmp_path / "r.map")
-    w = world_from_map_file(tmp_path / "r.map", 0.2, (1.5, 1.5), (22.5, 22.5))
+    w = build_world(map_file_spec(tmp_path / "r.map", (1.5, 1.5), (22.5, 22.5), 0.2))
     assert w.time_limit_s == pytest.approx(30 + 6 * math.dist((1.5, 1.5), (22.5, 22.5)))
-    assert w.altitude_m == 1.0 and w.obstacle_height_m == 2.0
+    assert w.altitude_m == 1.0 and w.obstacle_height_m == 2.0 and w.family == "file"
     with pytest.raises(WorldError, match="r.map: start"):
-        world_from_map_file(tmp_path / "r.map", 0.2, (0.05, 0.05), (22.5, 22.5))
+        build_world(map_file_spec(tmp_path / "r.map", (0.05, 0.05), (22.5, 22.5), 0.2))
+    with pytest.raises(ConfigError, match="needs --resolution, --goal"):
+        map_file_spec(tmp_path / "r.map", (1.5, 1.5), None)
+
+
+@pytest.mark.skipif(not HAVE_SHARED, reason=f"shared maps not present at {shared_maps_dir()}")
+def test_map_file_at_its_family_scale() -> None:
+    """Berlin read as a map file, with no resolution given, is the berlin_crop preset's map."""
+    path = shared_maps_dir() / "movingai" / "Berlin_0_1024.map"
+    spec = map_file_spec(path, (64 + 1.5, 8.6), (64 + 25.0, 25.0))  # crop x0 = 640 cells
+    full = build_world(spec)
+    assert full.map.resolution == 0.1
+    crop = load_world("berlin_crop").map
+    assert np.array_equal(full.map.occupied[0:256, 640:896], crop.occupied)
 
 
 def test_cli_lists_presets(capsys: pytest.CaptureFixture[str]) -> None:

@@ -14,8 +14,17 @@ from PIL import Image, UnidentifiedImageError
 
 from cgsim.errors import MapFormatError
 from cgsim.world.grid import OccupancyMap
+from cgsim.world.scales import houseexpo_cell_m
 
 HOUSEEXPO_PADDING = 128
+HOUSEEXPO_FREE_MIN = 192
+"""HouseExpo pixels at least this bright are free; darker ones (walls, outside, padding) are not.
+
+The one wall threshold for the simulator and the predictor's training data. The renders hold only
+0, 128 and 255, so the choice decides two things: padding (128) left inside a plan's bounding box
+counts as blocked (unknown space is not flown into), and a grey, anti-aliased edge of a thin wall
+(any value below 192, not only below 128) stays a wall, so thin walls are not opened up.
+"""
 
 
 def read_grey(path: Path) -> np.ndarray:
@@ -45,8 +54,11 @@ def load_png(path: Path, resolution_m: float, threshold: float = 0.5) -> Occupan
     return OccupancyMap(occupied[::-1], resolution_m, (0.0, 0.0), name=path.name)
 
 
-def load_houseexpo_png(path: str | Path, resolution_m: float) -> OccupancyMap:
-    """Read a HouseExpo render: crop to the non-padding box; walls, outside and padding occupied."""
+def load_houseexpo_png(path: str | Path, resolution_m: float | None = None) -> OccupancyMap:
+    """Read a HouseExpo render: crop to the non-padding box; walls, outside and padding occupied.
+
+    ``resolution_m`` None: the plan's metric scale (:func:`~cgsim.world.scales.houseexpo_cell_m`).
+    """
     path = Path(path)
     grey = read_grey(path)
     keep = grey != HOUSEEXPO_PADDING
@@ -55,8 +67,9 @@ def load_houseexpo_png(path: str | Path, resolution_m: float) -> OccupancyMap:
     rows = np.flatnonzero(keep.any(axis=1))
     cols = np.flatnonzero(keep.any(axis=0))
     crop = grey[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
-    occupied = crop < 192  # 0 (wall/outside) and leftover 128 padding are both blocked
-    return OccupancyMap(occupied[::-1], resolution_m, (0.0, 0.0), name=path.name)
+    occupied = crop < HOUSEEXPO_FREE_MIN  # 0 (wall/outside) and leftover 128 padding: blocked
+    res = houseexpo_cell_m(occupied) if resolution_m is None else float(resolution_m)
+    return OccupancyMap(occupied[::-1], res, (0.0, 0.0), name=path.name)
 
 
 def save_png(map: OccupancyMap, path: Path) -> None:  # noqa: A002

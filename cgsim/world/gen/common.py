@@ -1,4 +1,4 @@
-"""Shared helpers for the generators: parameter parsing and cell-space rasterising.
+"""Shared helpers for the generators: error messages and cell-space rasterising.
 
 Generators work in cells (``occ[iy, ix]``, row 0 = south). Every obstacle is placed only where a
 ``gap`` of free cells surrounds it, which is how the minimum corridor width is guaranteed.
@@ -6,9 +6,8 @@ Generators work in cells (``occ[iy, ix]``, row 0 = south). Every obstacle is pla
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -17,46 +16,11 @@ from cgsim.errors import ConfigError
 MIN_GAP_M = 1.2
 """Narrowest corridor any generator leaves: a 0.1 m drone plus 0.2 m margin each side, doubled."""
 
-P = TypeVar("P")
-
-
-def parse_params(cls: type[P], kind: str, params: dict[str, Any]) -> P:
-    """Build params dataclass ``cls`` from keyword ``params``; unknown keys or bad types raise."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(params) - set(fields))
-    if unknown:
-        raise ConfigError(
-            f"generator {kind!r}: unknown parameter(s) {unknown}; known: {sorted(fields)}"
-        )
-    values: dict[str, Any] = {}
-    for name, value in params.items():
-        default = fields[name].default
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            if isinstance(default, bool) and isinstance(value, bool):
-                values[name] = value
-                continue
-            if value is None and default is None:
-                values[name] = None
-                continue
-            raise ConfigError(
-                f"generator {kind!r}: parameter {name} must be a number, got {value!r}"
-            )
-        if isinstance(default, int) and not isinstance(default, bool):
-            if float(value) != int(value):
-                raise ConfigError(
-                    f"generator {kind!r}: parameter {name} must be an integer, got {value!r}"
-                )
-            value = int(value)
-        elif not math.isfinite(float(value)):
-            raise ConfigError(f"generator {kind!r}: parameter {name} must be finite, got {value!r}")
-        values[name] = value
-    return cls(**values)
-
 
 def require(ok: bool, kind: str, name: str, value: Any, what: str) -> None:
     """Raise a ConfigError naming the generator, the parameter and its value unless ``ok``."""
     if not ok:
-        raise ConfigError(f"generator {kind!r}: parameter {name}={value!r} {what}")
+        raise ConfigError(f"generator {kind!r}: field {name!r} = {value!r}: {what}")
 
 
 def to_cells(length_m: float, resolution_m: float) -> int:

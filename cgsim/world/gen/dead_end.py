@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cgsim.tables import Checked, setting
 from cgsim.world.gen.common import (
     MIN_GAP_M,
     gap_cells,
     grid_shape,
-    parse_params,
     rect_is_clear,
     require,
     to_cells,
@@ -26,51 +26,37 @@ KIND = "dead_end"
 
 
 @dataclass(frozen=True)
-class DeadEndParams:
+class DeadEndParams(Checked):
     """Parameters of the dead-end generator (metres unless named otherwise)."""
 
-    resolution_m: float = 0.2
-    size_m: float = 24.0
+    where = f"generator {KIND!r}"
+
+    resolution_m: float = setting(0.2, gt=0)
+    size_m: float = setting(24.0, gt=0)
     """East-west extent of the map."""
-    size_y_m: float | None = None
+    size_y_m: float | None = setting(None, gt=0)
     """North-south extent (defaults to ``size_m``)."""
-    u_width_m: float = 6.0
+    u_width_m: float = setting(6.0, ge=MIN_GAP_M)
     """Inner width of the U across the start-goal line (north-south)."""
-    u_depth_m: float = 4.5
+    u_depth_m: float = setting(4.5, gt=0)
     """Inner depth of the U along the start-goal line, mouth to back wall."""
-    wall_m: float = 0.4
+    wall_m: float = setting(0.4, gt=0)
     """Thickness of the U's walls."""
-    lip_m: float = 0.0
+    lip_m: float = setting(0.0, ge=0)
     """Length of inward lips at the arm ends (0 = plain U); the mouth stays >= 1.2 m wide."""
-    center_x_frac: float = 0.55
+    center_x_frac: float = setting(0.55, gt=0, lt=1)
     """East-west position of the U's interior centre as a fraction of the map width."""
-    jitter_m: float = 1.0
+    jitter_m: float = setting(1.0, ge=0)
     """Seeded random shift of the U (north-south and east-west), up to this much."""
     endpoint_margin_m: float = 3.0
     """Distance of the canonical start and goal from the west and east map edges."""
-    n_clutter: int = 10
+    n_clutter: int = setting(10, ge=0)
     """Number of seeded clutter blocks tried (each kept only where it leaves the gaps open)."""
-    clutter_min_m: float = 0.6
+    clutter_min_m: float = setting(0.6, gt=0)
     clutter_max_m: float = 2.4
 
-    def check(self) -> None:
-        for name in ("resolution_m", "size_m", "u_width_m", "u_depth_m", "wall_m"):
-            require(getattr(self, name) > 0, KIND, name, getattr(self, name), "must be > 0")
-        require(
-            self.size_y_m is None or self.size_y_m > 0,
-            KIND,
-            "size_y_m",
-            self.size_y_m,
-            "must be > 0",
-        )
-        require(
-            self.u_width_m >= MIN_GAP_M,
-            KIND,
-            "u_width_m",
-            self.u_width_m,
-            f"must be >= {MIN_GAP_M}",
-        )
-        require(self.lip_m >= 0, KIND, "lip_m", self.lip_m, "must be >= 0")
+    def __post_init__(self) -> None:
+        super().__post_init__()
         require(
             self.u_width_m - 2 * self.lip_m >= MIN_GAP_M,
             KIND,
@@ -79,20 +65,11 @@ class DeadEndParams:
             f"leaves a mouth narrower than {MIN_GAP_M} m (u_width_m - 2*lip_m)",
         )
         require(
-            0 < self.center_x_frac < 1,
-            KIND,
-            "center_x_frac",
-            self.center_x_frac,
-            "must be in (0, 1)",
-        )
-        require(self.jitter_m >= 0, KIND, "jitter_m", self.jitter_m, "must be >= 0")
-        require(self.n_clutter >= 0, KIND, "n_clutter", self.n_clutter, "must be >= 0")
-        require(
-            0 < self.clutter_min_m <= self.clutter_max_m,
+            self.clutter_min_m <= self.clutter_max_m,
             KIND,
             "clutter_min_m",
             self.clutter_min_m,
-            "must be > 0 and <= clutter_max_m",
+            "must be <= clutter_max_m",
         )
 
 
@@ -104,10 +81,8 @@ def dead_end_endpoints(
     return (endpoint_margin_m, y), (size_m - endpoint_margin_m, y)
 
 
-def generate_dead_end(seed: int, **params: object) -> np.ndarray:
+def generate_dead_end(seed: int, p: DeadEndParams) -> np.ndarray:
     """Occupancy (H, W) bool of a dead-end map; see :class:`DeadEndParams`."""
-    p = parse_params(DeadEndParams, KIND, params)
-    p.check()
     rng = np.random.default_rng(seed)
     res = p.resolution_m
     size_y = p.size_y_m if p.size_y_m is not None else p.size_m

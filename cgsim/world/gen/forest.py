@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import binary_dilation
 
+from cgsim.tables import Checked, setting
 from cgsim.world.gen.common import (
     MIN_GAP_M,
     disk_mask,
     gap_cells,
     grid_shape,
-    parse_params,
     require,
     to_cells,
 )
@@ -26,40 +26,27 @@ KIND = "forest"
 
 
 @dataclass(frozen=True)
-class ForestParams:
+class ForestParams(Checked):
     """Parameters of the forest generator (metres unless named otherwise)."""
 
-    resolution_m: float = 0.2
-    size_m: float = 24.0
-    size_y_m: float | None = None
-    density_per_100m2: float = 14.0
+    where = f"generator {KIND!r}"
+
+    resolution_m: float = setting(0.2, gt=0)
+    size_m: float = setting(24.0, gt=0)
+    size_y_m: float | None = setting(None, gt=0)
+    density_per_100m2: float = setting(14.0, ge=0)
     """Pillars tried per 100 m^2 of map (fewer remain where the gap rule rejects them)."""
-    radius_min_m: float = 0.2
+    radius_min_m: float = setting(0.2, gt=0)
     radius_max_m: float = 0.8
-    square_fraction: float = 0.2
+    square_fraction: float = setting(0.2, ge=0, le=1)
     """Share of pillars that are square blocks instead of discs."""
-    gap_m: float = 1.5
+    gap_m: float = setting(1.5, ge=MIN_GAP_M)
     """Minimum free gap between pillars (>= 1.2 m)."""
-    edge_clear_m: float = 2.0
+    edge_clear_m: float = setting(2.0, ge=0)
     """Width of the pillar-free bands along the west and east edges."""
 
-    def check(self) -> None:
-        for name in ("resolution_m", "size_m", "radius_min_m"):
-            require(getattr(self, name) > 0, KIND, name, getattr(self, name), "must be > 0")
-        require(
-            self.size_y_m is None or self.size_y_m > 0,
-            KIND,
-            "size_y_m",
-            self.size_y_m,
-            "must be > 0",
-        )
-        require(
-            self.density_per_100m2 >= 0,
-            KIND,
-            "density_per_100m2",
-            self.density_per_100m2,
-            "must be >= 0",
-        )
+    def __post_init__(self) -> None:
+        super().__post_init__()
         require(
             self.radius_max_m >= self.radius_min_m,
             KIND,
@@ -67,21 +54,10 @@ class ForestParams:
             self.radius_max_m,
             "must be >= radius_min_m",
         )
-        require(
-            0 <= self.square_fraction <= 1,
-            KIND,
-            "square_fraction",
-            self.square_fraction,
-            "must be in [0, 1]",
-        )
-        require(self.gap_m >= MIN_GAP_M, KIND, "gap_m", self.gap_m, f"must be >= {MIN_GAP_M}")
-        require(self.edge_clear_m >= 0, KIND, "edge_clear_m", self.edge_clear_m, "must be >= 0")
 
 
-def generate_forest(seed: int, **params: object) -> np.ndarray:
+def generate_forest(seed: int, p: ForestParams) -> np.ndarray:
     """Occupancy (H, W) bool of a forest map; see :class:`ForestParams`."""
-    p = parse_params(ForestParams, KIND, params)
-    p.check()
     rng = np.random.default_rng(seed)
     res = p.resolution_m
     size_y = p.size_y_m if p.size_y_m is not None else p.size_m

@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cgsim.tables import Checked, setting
 from cgsim.world.gen.common import (
     MIN_GAP_M,
     gap_cells,
     grid_shape,
-    parse_params,
     rect_is_clear,
     require,
     to_cells,
@@ -25,42 +25,29 @@ KIND = "rooms"
 
 
 @dataclass(frozen=True)
-class RoomsParams:
+class RoomsParams(Checked):
     """Parameters of the rooms generator (metres unless named otherwise)."""
 
-    resolution_m: float = 0.2
-    size_m: float = 24.0
-    size_y_m: float | None = None
-    min_room_m: float = 3.0
+    where = f"generator {KIND!r}"
+
+    resolution_m: float = setting(0.2, gt=0)
+    size_m: float = setting(24.0, gt=0)
+    size_y_m: float | None = setting(None, gt=0)
+    min_room_m: float = setting(3.0, ge=MIN_GAP_M)
     max_room_m: float = 8.0
     """Rooms larger than this (on either side) are always divided further."""
-    stop_prob: float = 0.3
+    stop_prob: float = setting(0.3, ge=0, le=1)
     """Chance of keeping a room whole once it is no larger than ``max_room_m``."""
-    wall_m: float = 0.2
-    door_min_m: float = 1.2
+    wall_m: float = setting(0.2, gt=0)
+    door_min_m: float = setting(1.2, ge=MIN_GAP_M)
     door_max_m: float = 1.8
-    extra_door_prob: float = 0.2
-    furniture_prob: float = 0.4
+    extra_door_prob: float = setting(0.2, ge=0, le=1)
+    furniture_prob: float = setting(0.4, ge=0, le=1)
     """Chance that a room gets a furniture block (kept >= 1.2 m from walls and other blocks)."""
     outer_wall: bool = True
 
-    def check(self) -> None:
-        for name in ("resolution_m", "size_m", "wall_m"):
-            require(getattr(self, name) > 0, KIND, name, getattr(self, name), "must be > 0")
-        require(
-            self.size_y_m is None or self.size_y_m > 0,
-            KIND,
-            "size_y_m",
-            self.size_y_m,
-            "must be > 0",
-        )
-        require(
-            self.min_room_m >= MIN_GAP_M,
-            KIND,
-            "min_room_m",
-            self.min_room_m,
-            f"must be >= {MIN_GAP_M}",
-        )
+    def __post_init__(self) -> None:
+        super().__post_init__()
         require(
             self.max_room_m >= self.min_room_m,
             KIND,
@@ -69,29 +56,12 @@ class RoomsParams:
             "must be >= min_room_m",
         )
         require(
-            self.door_min_m >= MIN_GAP_M,
-            KIND,
-            "door_min_m",
-            self.door_min_m,
-            f"must be >= {MIN_GAP_M}",
-        )
-        require(
-            self.door_max_m >= self.door_min_m,
+            self.door_min_m <= self.door_max_m <= self.min_room_m,
             KIND,
             "door_max_m",
             self.door_max_m,
-            "must be >= door_min_m",
+            "must be >= door_min_m and <= min_room_m",
         )
-        require(
-            self.door_max_m <= self.min_room_m,
-            KIND,
-            "door_max_m",
-            self.door_max_m,
-            "must be <= min_room_m",
-        )
-        for name in ("stop_prob", "extra_door_prob", "furniture_prob"):
-            v = getattr(self, name)
-            require(0 <= v <= 1, KIND, name, v, "must be in [0, 1]")
 
 
 @dataclass
@@ -183,10 +153,8 @@ class _Divider:
                     break
 
 
-def generate_rooms(seed: int, **params: object) -> np.ndarray:
+def generate_rooms(seed: int, p: RoomsParams) -> np.ndarray:
     """Occupancy (H, W) bool of a floor plan; see :class:`RoomsParams`."""
-    p = parse_params(RoomsParams, KIND, params)
-    p.check()
     rng = np.random.default_rng(seed)
     res = p.resolution_m
     size_y = p.size_y_m if p.size_y_m is not None else p.size_m

@@ -11,52 +11,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cgsim.world.gen.common import MIN_GAP_M, gap_cells, grid_shape, parse_params, require, to_cells
+from cgsim.tables import Checked, setting
+from cgsim.world.gen.common import MIN_GAP_M, gap_cells, grid_shape, require, to_cells
 
 KIND = "street_blocks"
 
 
 @dataclass(frozen=True)
-class StreetBlocksParams:
+class StreetBlocksParams(Checked):
     """Parameters of the street-blocks generator (metres unless named otherwise)."""
 
-    resolution_m: float = 0.2
-    size_m: float = 28.0
-    size_y_m: float | None = None
-    street_min_m: float = 2.0
+    where = f"generator {KIND!r}"
+
+    resolution_m: float = setting(0.2, gt=0)
+    size_m: float = setting(28.0, gt=0)
+    size_y_m: float | None = setting(None, gt=0)
+    street_min_m: float = setting(2.0, ge=MIN_GAP_M)
     street_max_m: float = 3.6
-    block_min_m: float = 4.0
+    block_min_m: float = setting(4.0, gt=0)
     block_max_m: float = 9.0
-    courtyard_prob: float = 0.35
+    courtyard_prob: float = setting(0.35, ge=0, le=1)
     """Chance that a block is a ring building around a courtyard."""
-    entrance_prob: float = 0.6
+    entrance_prob: float = setting(0.6, ge=0, le=1)
     """Chance that a courtyard has an entrance from the street (a dead end for a planner)."""
-    split_prob: float = 0.3
+    split_prob: float = setting(0.3, ge=0, le=1)
     """Chance that a solid block is split in two by an alley."""
-    square_prob: float = 0.08
+    square_prob: float = setting(0.08, ge=0, le=1)
     """Chance that a block is left open (a town square)."""
-    ring_min_m: float = 1.0
+    ring_min_m: float = setting(1.0, gt=0)
     """Thinnest wall of a courtyard building."""
-    setback_max_m: float = 0.4
+    setback_max_m: float = setting(0.4, ge=0)
     """Largest random setback of a building from its block edge."""
 
-    def check(self) -> None:
-        for name in ("resolution_m", "size_m", "block_min_m", "ring_min_m"):
-            require(getattr(self, name) > 0, KIND, name, getattr(self, name), "must be > 0")
-        require(
-            self.size_y_m is None or self.size_y_m > 0,
-            KIND,
-            "size_y_m",
-            self.size_y_m,
-            "must be > 0",
-        )
-        require(
-            self.street_min_m >= MIN_GAP_M,
-            KIND,
-            "street_min_m",
-            self.street_min_m,
-            f"must be >= {MIN_GAP_M}",
-        )
+    def __post_init__(self) -> None:
+        super().__post_init__()
         require(
             self.street_max_m >= self.street_min_m,
             KIND,
@@ -71,10 +59,6 @@ class StreetBlocksParams:
             self.block_max_m,
             "must be >= block_min_m",
         )
-        for name in ("courtyard_prob", "entrance_prob", "split_prob", "square_prob"):
-            v = getattr(self, name)
-            require(0 <= v <= 1, KIND, name, v, "must be in [0, 1]")
-        require(self.setback_max_m >= 0, KIND, "setback_max_m", self.setback_max_m, "must be >= 0")
 
 
 def _partition(
@@ -97,10 +81,8 @@ def _partition(
     return blocks
 
 
-def generate_street_blocks(seed: int, **params: object) -> np.ndarray:
+def generate_street_blocks(seed: int, p: StreetBlocksParams) -> np.ndarray:
     """Occupancy (H, W) bool of a street-blocks map; see :class:`StreetBlocksParams`."""
-    p = parse_params(StreetBlocksParams, KIND, params)
-    p.check()
     rng = np.random.default_rng(seed)
     res = p.resolution_m
     size_y = p.size_y_m if p.size_y_m is not None else p.size_m

@@ -1,9 +1,12 @@
 """The recorder contract between the episode loop and whatever keeps or shows a flight.
 
-The loop calls ``start`` once, then the ``log_*`` methods at its own rates, then ``close``.
-Everything it hands over is plain data (numpy arrays in the world frame, metres, seconds of
-simulation time), so a recorder never reaches back into the loop. Quaternions are MuJoCo order
-(w, x, y, z) at this boundary; the MCAP writer converts to Foxglove's (x, y, z, w).
+The loop (``cgsim.run.episode``) calls ``start`` once, then the ``log_*`` methods at its own
+rates, then ``close``; it is handed one recorder, so several (an MCAP file and a live viewer) go
+through ``TeeRecorder``. Everything it hands over is plain data (numpy arrays in the world frame,
+metres, seconds of simulation time), so a recorder never reaches back into the loop. Quaternions
+are MuJoCo order (w, x, y, z) at this boundary; the MCAP writer converts to Foxglove's
+(x, y, z, w). Implementations: ``cgsim.record.McapRecorder``, ``cgsim.viz.live.LiveViewer``,
+``cgsim.record.progress.ProgressRecorder`` and the two below.
 """
 
 from __future__ import annotations

@@ -1,0 +1,101 @@
+"""Seeded start/goal pairs on a map that a careful user would accept as fair navigation tasks.
+
+A case is fair when start and goal keep ``clearance_m`` from every obstacle cell and the map edge,
+a path exists that keeps the same clearance everywhere, and that path is at least ``detour_min``
+times the straight line (so the task is not a straight dash). Grids and arrays only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+EIGHT_CONNECTED_EXCESS = 1.0824
+
+
+@dataclass(frozen=True)
+class Case:
+    """One start/goal pair in metres, in the map's own frame (origin at its south-west corner)."""
+
+    start_xy: tuple[float, float]
+    goal_xy: tuple[float, float]
+    path_m: float
+    """Shortest 8-connected path through cells that keep the clearance (an upper bound of the
+    true shortest path, by at most 8.2 %)."""
+    straight_m: float
+
+
+def clearance_field_m(occupied: np.ndarray, resolution_m: float) -> np.ndarray:
+    """(H, W) distance in metres from each cell centre to the nearest obstacle cell's surface or
+    the map edge (the simulator walls the map in)."""
+    padded = np.pad(np.asarray(occupied, bool), 1, constant_values=True)
+    dist_cells = ndimage.distance_transform_edt(~padded)[1:-1, 1:-1]
+    return (dist_cells - 0.5) * resolution_m
+
+
+def _graph(free: np.ndarray):
+    h, w = free.shape
+    index = np.arange(h * w).reshape(h, w)
+    rows, cols, costs = [], [], []
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        src = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
+        dst = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
+        ok = free[src] & free[dst]
+        rows.append(index[src][ok])
+        cols.append(index[dst][ok])
+        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
+    return coo_matrix(
+        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+    ).tocsr()
+
+
+def find_cases(
+    occupied: np.ndarray,
+    resolution_m: float,
+    n: int,
+    rng: np.random.Generator,
+    clearance_m: float = 0.3,
+    detour_min: float = 1.25,
+    min_straight_m: float = 3.0,
+    tries_per_case: int = 40,
+) -> list[Case]:
+    """Up to ``n`` fair cases on one map (fewer when the map has no room for them)."""
+    clear = clearance_field_m(occupied, resolution_m)
+    free = clear >= clearance_m
+    if free.sum() < 2:
+        return []
+    labels, _ = ndimage.label(free, structure=np.ones((3, 3)))
+    graph = _graph(free)
+    h, w = free.shape
+    free_cells = np.flatnonzero(free)
+    cases: list[Case] = []
+    for _ in range(n * tries_per_case):
+        if len(cases) >= n:
+            break
+        s, g = rng.choice(free_cells, size=2, replace=False)
+        sy, sx = divmod(int(s), w)
+        gy, gx = divmod(int(g), w)
+        if labels[sy, sx] != labels[gy, gx]:
+            continue
+        straight = float(np.hypot(gx - sx, gy - sy)) * resolution_m
+        if straight < min_straight_m:
+            continue
+        dist = dijkstra(graph, directed=False, indices=int(s), limit=np.inf)[int(g)]
+        path = float(dist) * resolution_m
+        # an 8-connected path is at most 1/cos(22.5 deg) = 1.0824 times the taut one: dividing
+        # by it keeps the detour test conservative
+        if not np.isfinite(path) or path / EIGHT_CONNECTED_EXCESS < detour_min * straight:
+            continue
+        cases.append(
+            Case(
+                start_xy=(round((sx + 0.5) * resolution_m, 2), round((sy + 0.5) * resolution_m, 2)),
+                goal_xy=(round((gx + 0.5) * resolution_m, 2), round((gy + 0.5) * resolution_m, 2)),
+                path_m=round(path, 2),
+                straight_m=round(straight, 2),
+            )
+        )
+    return cases
