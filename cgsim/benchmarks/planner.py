@@ -54,7 +54,7 @@ def bench_world() -> World:
         from cgsim.world.generators import generate
 
         m = generate("street_blocks", 0, size_m=25.6, resolution_m=0.1)
-        free = np.argwhere(distance_transform_edt(~m.occupied) * m.resolution > 1.0)
+        free = np.argwhere(distance_transform_edt(~m.occupied) * m.resolution_m > 1.0)
         a, b = m.cell_to_world(free[[0, -1]][:, ::-1])
         return World("street_blocks(seed 0, 256 cells)", m, tuple(a), tuple(b), family="street")
 
@@ -245,7 +245,7 @@ def run(repeats: int = 5) -> dict:
     return {
         "world": world.name,
         "map_cells": list(world.map.shape),
-        "resolution_m": world.map.resolution,
+        "resolution_m": world.map.resolution_m,
         "repeats": repeats,
         "itbr_update_ms": round(itbr_ms, 3),
         "itbr_update_target_ms": TARGET_ITBR_MS,

@@ -40,7 +40,7 @@ def bench_world() -> World:
         from cgsim.world.generators import generate
 
         m = generate("street_blocks", 0, size_m=51.2)
-        free = np.argwhere(distance_transform_edt(~m.occupied) * m.resolution > 1.0)
+        free = np.argwhere(distance_transform_edt(~m.occupied) * m.resolution_m > 1.0)
         a, b = m.cell_to_world(free[[0, -1]][:, ::-1])
         return World("street_blocks(seed 0, 256 cells)", m, tuple(a), tuple(b), family="street")
 
@@ -48,7 +48,7 @@ def bench_world() -> World:
 def _poses(world: World, rng: np.random.Generator) -> np.ndarray:
     """(N_POSES, 3) positions at flight altitude with CLEARANCE_M to the nearest obstacle."""
     m = world.map
-    clear = distance_transform_edt(~m.occupied) * m.resolution > CLEARANCE_M
+    clear = distance_transform_edt(~m.occupied) * m.resolution_m > CLEARANCE_M
     cells = np.argwhere(clear)[:, ::-1]
     xy = m.cell_to_world(cells[rng.choice(len(cells), N_POSES, replace=False)])
     return np.column_stack([xy, np.full(N_POSES, world.altitude_m)])
@@ -104,7 +104,7 @@ def run(repeats: int = 5) -> dict:
     )
     # the same scans on 0.2 m cells over the same area (the resolution the target is set for)
     m = world.map
-    coarse = ContextMap((m.shape[0] // 2, m.shape[1] // 2), 2 * m.resolution, m.origin)
+    coarse = ContextMap((m.shape[0] // 2, m.shape[1] // 2), 2 * m.resolution_m, m.origin_xy)
     integrate_02_ms, _ = _per_call_ms(coarse.integrate, beams, repeats)
     angles = [np.arctan2(s.dirs_w[:, 1], s.dirs_w[:, 0]) for s in scans]
     ray_items = list(zip(poses[:, :2], angles, strict=True))
@@ -115,7 +115,7 @@ def run(repeats: int = 5) -> dict:
     return {
         "world": world.name,
         "map_cells": list(world.map.shape),
-        "resolution_m": world.map.resolution,
+        "resolution_m": world.map.resolution_m,
         "obstacle_geoms": n_obstacles,
         "n_beams": sensor.n_beams,
         "max_range_m": PLANAR_360.max_range_m,

@@ -117,7 +117,7 @@ def find_courtyards(
 ) -> list[Courtyard]:
     """Dead-end crops of ``world_map``, most enclosed first, at most one per ~crop area."""
     s = search or CourtyardSearch()
-    res = world_map.resolution
+    res = world_map.resolution_m
     occ = world_map.occupied
     free = ~occ
     labels, _ = ndimage.label(free)
@@ -174,7 +174,7 @@ def _march(
     hi_m: float,
 ) -> np.ndarray | None:
     """First point along the ray, between lo_m and hi_m, in ``mask`` with clearance >= want."""
-    for dist in np.arange(lo_m, hi_m, world_map.resolution):
+    for dist in np.arange(lo_m, hi_m, world_map.resolution_m):
         p = start_xy + direction * dist
         cx, cy = world_map.world_to_cell(p)
         if not world_map.contains_cell(np.array([cx, cy])):
@@ -187,7 +187,7 @@ def _march(
 def _place(
     world_map, cell, mouth, hits_k, clearance_m, main, s: CourtyardSearch, n_blocked: int
 ) -> Courtyard | None:
-    res = world_map.resolution
+    res = world_map.resolution_m
     pocket = world_map.cell_to_world(cell)
     # the back wall is the nearest hit opposite the mouth; the goal lies behind it
     start = _march(
@@ -252,7 +252,7 @@ def find_courtyards_multi(
     for reach in reaches_m:
         search = CourtyardSearch(reach_m=reach, min_blocked=min_blocked)
         for court in find_courtyards(world_map, search, limit=4 * limit):
-            pocket = np.add(court.pocket_xy, np.array(court.crop[:2]) * world_map.resolution)
+            pocket = np.add(court.pocket_xy, np.array(court.crop[:2]) * world_map.resolution_m)
             if all(np.linalg.norm(pocket - p) >= min_separation_m for p, _ in kept):
                 kept.append((pocket, court))
     return [c for _, c in kept][:limit]
@@ -260,7 +260,7 @@ def find_courtyards_multi(
 
 def _window(world_map: OccupancyMap, pts: np.ndarray, margin_m: float):
     """(lo (2,), size (2,)) cells of the box around ``pts`` plus ``margin_m``, on the map."""
-    res = world_map.resolution
+    res = world_map.resolution_m
     h, w = world_map.shape
     lo = np.maximum(np.floor((pts.min(axis=0) - margin_m) / res).astype(int), 0)
     hi = np.minimum(np.ceil((pts.max(axis=0) + margin_m) / res).astype(int), [w, h])
@@ -272,7 +272,7 @@ def _route_m(
 ) -> float:
     """Shortest start -> goal path in the crop, kept ``edge_clearance_m`` off the crop's edges
     (the flown world has walls there)."""
-    res = world_map.resolution
+    res = world_map.resolution_m
     lo, size = _window(world_map, pts, margin_m)
     sub = world_map.occupied[lo[1] : lo[1] + size[1], lo[0] : lo[0] + size[0]]
     ring = max(1, math.ceil(s.edge_clearance_m / res))

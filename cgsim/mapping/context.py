@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cgsim.mapping.traverse import beam_cells
+from cgsim.types import GridFrame
 from cgsim.world.grid import OccupancyMap
 
 if TYPE_CHECKING:
@@ -34,23 +35,30 @@ class ContextMap:
     """Ternary occupancy grid of observations, on the frame of a world map."""
 
     def __init__(
-        self, shape: tuple[int, int], resolution: float, origin: tuple[float, float] = (0.0, 0.0)
+        self,
+        shape: tuple[int, int],
+        resolution_m: float,
+        origin_xy: tuple[float, float] = (0.0, 0.0),
     ):
         self.state = np.full(shape, UNKNOWN, dtype=np.int8)  # (H, W), [iy, ix]
-        self.resolution = float(resolution)
-        self.origin = (float(origin[0]), float(origin[1]))
+        self.resolution_m = float(resolution_m)
+        self.origin_xy = (float(origin_xy[0]), float(origin_xy[1]))
         self.hit_margin_cells = HIT_MARGIN_CELLS
 
     @classmethod
     def like(cls, world_map: OccupancyMap) -> ContextMap:
-        return cls(world_map.shape, world_map.resolution, world_map.origin)
+        return cls(world_map.shape, world_map.resolution_m, world_map.origin_xy)
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.state.shape  # type: ignore[return-value]
 
+    @property
+    def frame(self) -> GridFrame:
+        return GridFrame(self.shape, self.resolution_m, self.origin_xy)
+
     def copy(self) -> ContextMap:
-        out = ContextMap(self.shape, self.resolution, self.origin)
+        out = ContextMap(self.shape, self.resolution_m, self.origin_xy)
         out.state = self.state.copy()
         out.hit_margin_cells = self.hit_margin_cells
         return out
@@ -71,7 +79,7 @@ class ContextMap:
     @property
     def explored_area_m2(self) -> float:
         """Area of all observed cells (free or occupied) in square metres."""
-        return float(np.count_nonzero(self.known)) * self.resolution**2
+        return float(np.count_nonzero(self.known)) * self.resolution_m**2
 
     def as_occupancy(self, unknown_as: bool = False) -> np.ndarray:
         """Boolean occupancy (H, W) with unknown cells read as ``unknown_as``."""
@@ -79,7 +87,7 @@ class ContextMap:
 
     # --- updates ---------------------------------------------------------------------------
     def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        rel = (np.asarray(xy, dtype=float) - np.asarray(self.origin)) / self.resolution
+        rel = (np.asarray(xy, dtype=float) - np.asarray(self.origin_xy)) / self.resolution_m
         ix = np.floor(rel[..., 0]).astype(np.int64)
         iy = np.floor(rel[..., 1]).astype(np.int64)
         h, w = self.shape
@@ -101,9 +109,9 @@ class ContextMap:
         if len(end_xy) == 0:
             return
         origin_xy = np.broadcast_to(np.asarray(origin_xy, dtype=float), end_xy.shape)
-        grid_origin = np.asarray(self.origin)
-        o_c = (origin_xy - grid_origin) / self.resolution  # (N, 2) cells
-        delta_c = (end_xy - origin_xy) / self.resolution
+        grid_origin = np.asarray(self.origin_xy)
+        o_c = (origin_xy - grid_origin) / self.resolution_m  # (N, 2) cells
+        delta_c = (end_xy - origin_xy) / self.resolution_m
         length_c = np.hypot(delta_c[:, 0], delta_c[:, 1])
         unit = delta_c / np.maximum(length_c, 1e-12)[:, None]
         free_len_c = np.where(hit, np.maximum(length_c - self.hit_margin_cells, 0.0), length_c)

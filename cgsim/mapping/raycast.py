@@ -31,10 +31,10 @@ def raycast_grid(
     """
     origin_xy = np.asarray(origin_xy, dtype=float).reshape(2)
     angles_rad = np.asarray(angles_rad, dtype=float).reshape(-1)
-    res = world_map.resolution
+    res = world_map.resolution_m
     n = len(angles_rad)
     dirs = np.stack([np.cos(angles_rad), np.sin(angles_rad)], axis=1)  # (N, 2)
-    o_c = np.broadcast_to((origin_xy - np.asarray(world_map.origin)) / res, (n, 2))
+    o_c = np.broadcast_to((origin_xy - np.asarray(world_map.origin_xy)) / res, (n, 2))
     cells = beam_cells(o_c, dirs, np.full(n, max_range_m / res))
     # one ring of off-map cells around the map: a beam leaving the map enters the ring first
     # (traversals are 4-connected), so clipping every farther cell onto the ring is exact

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from cgsim.planning.config import BsplineConfig
-from cgsim.planning.fields import GridFrame
+from cgsim.types import GridFrame
 
 _DEGREE = 3
 _SAMPLES_PER_SPAN = 3

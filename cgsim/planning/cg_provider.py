@@ -129,7 +129,7 @@ class ContextGenerativeProvider:
         occupancy = (ctx.occupied | obstacle).astype(np.float32)
         soft = np.minimum(pred.agreement, self.config.reliability_max)
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
-        return PlanningMap(occupancy, reliability, ctx.resolution, ctx.origin, self.name)
+        return PlanningMap(occupancy, reliability, ctx.resolution_m, ctx.origin_xy, self.name)
 
     # --- PredictingProvider (for metrics and logs) ---------------------------------------------
     def predicted_occupancy(self) -> np.ndarray | None:
@@ -198,7 +198,7 @@ def prediction_windows(
     ``behind_fraction`` from its back edge along the goal direction, and (``n_windows = 2``) the
     next one a sliding-window stride (3/4 of a window) further on. Windows are kept inside the map
     (a map axis shorter than a window is covered whole)."""
-    res = context.resolution
+    res = context.resolution_m
     h, w = context.shape
     side = cfg.window_cells
     to_goal = goal_xy - drone_xy
@@ -207,7 +207,7 @@ def prediction_windows(
     offsets_cells = [side * (0.5 - cfg.behind_fraction)]
     if cfg.n_windows == 2:
         offsets_cells.append(offsets_cells[0] + 0.75 * side)
-    drone_c = (drone_xy - np.asarray(context.origin)) / res  # (x, y) in cells
+    drone_c = (drone_xy - np.asarray(context.origin_xy)) / res  # (x, y) in cells
     regions: list[Region] = []
     for off in offsets_cells:
         cx, cy = drone_c + unit * min(off, dist / res)

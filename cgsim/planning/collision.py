@@ -11,7 +11,7 @@ from __future__ import annotations
 import fcl
 import numpy as np
 
-from cgsim.planning.fields import GridFrame
+from cgsim.types import GridFrame
 
 
 def _row_runs(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cgsim.planning.fields import GridFrame, disk_cells
+from cgsim.planning.fields import disk_cells
 from cgsim.planning.maps import PlanningMap
+from cgsim.types import GridFrame
 
 
 @dataclass
@@ -100,7 +101,7 @@ class FieldCache:
         self, pm: PlanningMap, threshold: float
     ) -> tuple[GridFrame, np.ndarray, np.ndarray]:
         """(frame, edge distance (H, W) m, reliability of the nearest obstacle (H, W))."""
-        frame = GridFrame(pm.shape, pm.resolution_m, pm.origin_xy)
+        frame = pm.frame
         occ = pm.occupied(threshold)
         entry = self._obstacles
         if entry is not None and entry.occupied.shape == occ.shape and np.array_equal(

@@ -25,7 +25,6 @@ from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.config import ItbrConfig
 from cgsim.planning.field_cache import FieldCache, with_start_carved
-from cgsim.planning.fields import GridFrame
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
 from cgsim.planning.providers import make_provider
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
@@ -109,7 +108,7 @@ class ItbrGuidance:
         self._prev_mean = None
         self._fields.clear()
         m = world.map
-        frame = GridFrame(m.shape, m.resolution, m.origin)
+        frame = m.frame
         self._boxes = BoxWorld(frame, world.obstacle_height_m, self.config.safety.fcl_window_m)
         self.last_plan = None
         self._reported_prediction = None

@@ -17,6 +17,7 @@ import numpy as np
 
 from cgsim.errors import ConfigError
 from cgsim.mapping.observation import Observation
+from cgsim.types import GridFrame
 from cgsim.world.spec import World
 
 
@@ -47,6 +48,10 @@ class PlanningMap:
     @property
     def shape(self) -> tuple[int, int]:
         return self.occupancy.shape  # type: ignore[return-value]
+
+    @property
+    def frame(self) -> GridFrame:
+        return GridFrame(self.shape, self.resolution_m, self.origin_xy)
 
     def occupied(self, threshold: float = 0.5) -> np.ndarray:
         """(H, W) bool obstacles for path planning."""

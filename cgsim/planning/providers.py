@@ -61,7 +61,7 @@ def make_provider(
 
 def _frame(world: World) -> tuple[tuple[int, int], float, tuple[float, float]]:
     m = world.map
-    return m.shape, m.resolution, m.origin
+    return m.shape, m.resolution_m, m.origin_xy
 
 
 class ContextIgnorantProvider:
@@ -95,8 +95,8 @@ class ContextNeutralProvider:
         return PlanningMap(
             ctx.as_occupancy(unknown_as=False),
             ctx.known.copy(),
-            ctx.resolution,
-            ctx.origin,
+            ctx.resolution_m,
+            ctx.origin_xy,
             self.name,
         )
 
@@ -112,7 +112,7 @@ class OracleProvider:
     def reset(self, world: World) -> None:
         m = world.map
         self._map = PlanningMap(
-            m.occupied, np.ones(m.shape, np.float32), m.resolution, m.origin, self.name
+            m.occupied, np.ones(m.shape, np.float32), m.resolution_m, m.origin_xy, self.name
         )
 
     def planning_map(self, observation: Observation, world: World) -> PlanningMap:

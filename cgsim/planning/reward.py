@@ -16,8 +16,8 @@ import numpy as np
 
 from cgsim.planning.config import RewardConfig
 from cgsim.planning.field_cache import FieldCache
-from cgsim.planning.fields import GridFrame
 from cgsim.planning.maps import PlanningMap
+from cgsim.types import GridFrame
 
 
 @dataclass

@@ -26,7 +26,8 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from cgsim.planning.field_cache import InflatedGrid, inflated_grid
-from cgsim.planning.fields import GridFrame, obstacle_distance_m
+from cgsim.planning.fields import obstacle_distance_m
+from cgsim.types import GridFrame
 
 ou.setLogLevel(ou.LOG_NONE)
 

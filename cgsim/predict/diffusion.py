@@ -128,7 +128,7 @@ class DiffusionPredictor:
         k = check_k(k)
         rng = rng if rng is not None else np.random.default_rng()
         gen = torch.Generator(device=self.device).manual_seed(int(rng.integers(2**62)))
-        ratio = context.resolution / self.sampler_cfg.cell_m
+        ratio = context.resolution_m / self.sampler_cfg.cell_m
         if self.match_scale and abs(ratio - 1.0) > 0.01:
             prob, samples = self._predict_rescaled(context, region, k, gen)
         else:
@@ -153,7 +153,7 @@ class DiffusionPredictor:
         self, context: ContextMap, region: Region, k: int, gen: torch.Generator
     ) -> tuple[np.ndarray, np.ndarray]:
         """Predict at the training scale, then map back (nearest cell) to the context's grid."""
-        native, cell = context.resolution, self.sampler_cfg.cell_m
+        native, cell = context.resolution_m, self.sampler_cfg.cell_m
         # the one resample rule of the world package (any overlap): a coarse cell is known when
         # any of its fine cells is observed, occupied when any is
         known = resample(OccupancyMap(context.known, native), cell).occupied

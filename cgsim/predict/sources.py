@@ -41,7 +41,7 @@ def load_real_map(path: Path, cell_m: float) -> SourceMap:
     family, fmt = REAL_FORMATS[path.suffix]
     native = build_map(MapSpec(file=str(path), format=fmt))
     occupied = resample(native, cell_m).occupied
-    return SourceMap(path.stem, family, occupied, native.resolution)
+    return SourceMap(path.stem, family, occupied, native.resolution_m)
 
 
 def real_map_files(maps_dir: Path) -> list[Path]:
@@ -53,4 +53,4 @@ def real_map_files(maps_dir: Path) -> list[Path]:
 def generated_map(kind: str, seed: int, cell_m: float) -> SourceMap:
     """A map from the world generators, generated at ``cell_m``."""
     m = build_map(MapSpec(generator=kind, seed=seed, resolution_m=cell_m))
-    return SourceMap(f"{kind}-{seed}", f"generated:{kind}", m.occupied, m.resolution)
+    return SourceMap(f"{kind}-{seed}", f"generated:{kind}", m.occupied, m.resolution_m)

@@ -172,8 +172,8 @@ def encode_map(world_map: OccupancyMap, obstacle_height_m: float) -> dict[str, s
         {
             "name": world_map.name,
             "shape": list(world_map.shape),
-            "resolution_m": world_map.resolution,
-            "origin_xy": list(world_map.origin),
+            "resolution_m": world_map.resolution_m,
+            "origin_xy": list(world_map.origin_xy),
             "obstacle_height_m": float(obstacle_height_m),
             "occupied_packbits_b64": base64.b64encode(packed.tobytes()).decode("ascii"),
         }

@@ -106,7 +106,7 @@ def _raycast(
     world_map: OccupancyMap, origin_xy: np.ndarray, dirs_xy: np.ndarray, max_range_m: float
 ):
     """Ranges (N,) and the sampled cells (N, S, 2) with a mask of those before the hit."""
-    steps = np.arange(0.0, max_range_m, world_map.resolution / 2)
+    steps = np.arange(0.0, max_range_m, world_map.resolution_m / 2)
     pts = origin_xy + dirs_xy[:, None, :] * steps[None, :, None]  # (N, S, 2)
     occ = world_map.is_occupied_world(pts)
     hit = occ.any(axis=1)
@@ -150,7 +150,8 @@ def synthetic_events(cfg: SyntheticFlightConfig | None = None) -> Iterator[Event
         "metrics": cfg.metrics_hz,
     }
     every = {k: max(int(round(cfg.state_hz / hz)), 1) for k, hz in rates.items()}
-    frame = (world_map.resolution, world_map.origin)
+    frame = (world_map.resolution_m, world_map.origin_xy)
+    cell_area_m2 = world_map.resolution_m**2
     n_eff = float(cfg.n_samples)
     for k in range(n):
         t = float(t_all[k])
@@ -186,7 +187,7 @@ def synthetic_events(cfg: SyntheticFlightConfig | None = None) -> Iterator[Event
             metrics = {
                 "speed_m_s": float(np.linalg.norm(vel[k])),
                 "dist_to_goal_m": float(np.linalg.norm(pos[-1] - pos[k])),
-                "explored_area_m2": float(np.count_nonzero(context >= 0)) * world_map.resolution**2,
+                "explored_area_m2": float(np.count_nonzero(context >= 0)) * cell_area_m2,
                 "n_eff": n_eff,
             }
             yield "log_metrics", (t, metrics)

@@ -214,8 +214,8 @@ class McapRecorder:
             0.0,
             "true_map",
             world_map.occupied.astype(np.int8),
-            world_map.resolution,
-            world_map.origin,
+            world_map.resolution_m,
+            world_map.origin_xy,
         )
 
     def close(self, summary: dict) -> None:

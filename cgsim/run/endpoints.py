@@ -22,8 +22,8 @@ ENDPOINT_MARGIN_M = 0.05
 def distance_to_walls_m(world_map: OccupancyMap, xy: np.ndarray) -> float:
     """Distance in metres from a point to the nearest obstacle cell's surface or the map edge."""
     occ = world_map.occupied
-    res = world_map.resolution
-    p = np.asarray(xy, float) - np.asarray(world_map.origin)
+    res = world_map.resolution_m
+    p = np.asarray(xy, float) - np.asarray(world_map.origin_xy)
     x0, y0, x1, y1 = 0.0, 0.0, occ.shape[1] * res, occ.shape[0] * res
     edge = min(p[0] - x0, x1 - p[0], p[1] - y0, y1 - p[1])
     ix, iy = int(np.floor(p[0] / res)), int(np.floor(p[1] / res))

@@ -201,7 +201,7 @@ class _Episode:
             reveal_initial_context(self.context, world.map, cfg.initial_context_fraction, self.rng)
         # distance from each cell centre to the nearest obstacle's surface (half a cell nearer
         # than the obstacle cell's centre)
-        res = world.map.resolution
+        res = world.map.resolution_m
         self.clearance = obstacle_distance_m(world.map.occupied, res) - 0.5 * res
         self.d0 = float(np.linalg.norm(world.start_w - world.goal_w))
         self.ticks = _Ticks.of(cfg, self.sensor_cfg.rate_hz, guidance.replan_period_s,
@@ -252,7 +252,7 @@ class _Episode:
                 self._replan(t)
             if step % grid_every == 0:
                 ctx = self.context
-                self.recorder.log_grid(t, "context", ctx.state, ctx.resolution, ctx.origin)
+                self.recorder.log_grid(t, "context", ctx.state, ctx.resolution_m, ctx.origin_xy)
             setpoint = setpoint_at(t)
             motor_thrusts(state, setpoint, out=thrust)
             state_tick = step % state_every == 0
@@ -309,8 +309,8 @@ class _Episode:
                                    plan.executed_w)
         if out.predicted_occupancy is not None:
             ctx = self.context
-            self.recorder.log_grid(t, "predicted", out.predicted_occupancy, ctx.resolution,
-                                   ctx.origin)
+            self.recorder.log_grid(t, "predicted", out.predicted_occupancy, ctx.resolution_m,
+                                   ctx.origin_xy)
 
     def _track(self) -> None:
         """Keep the flown path and the clearance at the state-log rate."""

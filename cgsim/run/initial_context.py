@@ -22,7 +22,7 @@ def reveal_initial_context(
     if fraction == 0.0:
         return
     h, w = truth.shape
-    patch = max(1, int(round(patch_m / truth.resolution)))
+    patch = max(1, int(round(patch_m / truth.resolution_m)))
     mask = np.zeros((h, w), dtype=bool)
     target = fraction * h * w
     seeds = np.zeros((h, w), dtype=bool)

@@ -18,7 +18,7 @@ def shortest_path_length_m(
     The start and goal cells are always allowed (they may lie within the clearance band).
     Returns ``inf`` when the goal is unreachable.
     """
-    free = obstacle_distance_m(world_map.occupied, world_map.resolution) > clearance_m
+    free = obstacle_distance_m(world_map.occupied, world_map.resolution_m) > clearance_m
     start = tuple(world_map.world_to_cell(np.asarray(start_xy))[::-1])
     goal = tuple(world_map.world_to_cell(np.asarray(goal_xy))[::-1])
     free[start] = free[goal] = True
@@ -46,7 +46,7 @@ def shortest_path_length_m(
     # 8-connected paths overestimate true lengths by up to 8 %; pull the string taut along
     # lines of sight through the free (clearance-respecting) cells
     taut = _string_pull(cells_yx, free)
-    return float(np.linalg.norm(np.diff(taut, axis=0), axis=1).sum()) * world_map.resolution
+    return float(np.linalg.norm(np.diff(taut, axis=0), axis=1).sum()) * world_map.resolution_m
 
 
 def _line_free(a: np.ndarray, b: np.ndarray, free: np.ndarray) -> bool:

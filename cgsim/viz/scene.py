@@ -113,8 +113,8 @@ def world_primitives(
         flat_image(
             "/world/map",
             map_rgb(world_map.occupied),
-            world_map.resolution,
-            world_map.origin,
+            world_map.resolution_m,
+            world_map.origin_xy,
             LAYER_HEIGHT_M["true_map"],
         ),
     ]

@@ -19,7 +19,7 @@ class WorldViewer:
         h, w = m.shape
         self.scene.server.gui.add_markdown(
             f"**{world.name}** ({world.family or 'world'})  \n"
-            f"{w} x {h} cells at {m.resolution:g} m = {m.width_m:g} x {m.height_m:g} m, "
+            f"{w} x {h} cells at {m.resolution_m:g} m = {m.width_m:g} x {m.height_m:g} m, "
             f"{100 * m.occupied_fraction:.1f} % occupied  \n"
             f"start ({world.start_xy[0]:g}, {world.start_xy[1]:g}) m, "
             f"goal ({world.goal_xy[0]:g}, {world.goal_xy[1]:g}) m, altitude {world.altitude_m:g} m"

@@ -67,8 +67,8 @@ def extrude_boxes(map: OccupancyMap, height_m: float) -> BoxSet:  # noqa: A002 -
 def boxes_from_cells(map: OccupancyMap, cells: np.ndarray, height_m: float) -> BoxSet:  # noqa: A002
     """World-frame boxes for cell rectangles ``cells`` (N, 4) on ``map``."""
     cells = np.asarray(cells, dtype=np.int64).reshape(-1, 4)
-    res = map.resolution
-    ox, oy = map.origin
+    res = map.resolution_m
+    ox, oy = map.origin_xy
     lo = cells[:, :2] * res + np.array([ox, oy])
     hi = cells[:, 2:] * res + np.array([ox, oy])
     n = len(cells)

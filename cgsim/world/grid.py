@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cgsim.errors import MapFormatError
+from cgsim.types import GridFrame
 
 
 @dataclass(frozen=True, eq=False)  # numpy fields: compare with np.array_equal, not ==
@@ -23,12 +24,14 @@ class OccupancyMap:
 
     occupied: np.ndarray  # (H, W) bool, [iy, ix], row 0 = south
     """True where the cell is blocked."""
-    resolution: float  # m / cell
+    resolution_m: float  # m / cell
     """Edge length of one square cell in metres."""
-    origin: tuple[float, float] = (0.0, 0.0)  # (x, y) world, m
+    origin_xy: tuple[float, float] = (0.0, 0.0)  # (x, y) world, m
     """World position of the south-west corner of cell (0, 0)."""
     name: str = field(default="", compare=False)
     """Where the map came from (file name or generator), for messages and logs."""
+    frame: GridFrame = field(init=False, repr=False, compare=False)
+    """Where the grid lies in the world (the one implementation of the frame conversions)."""
 
     def __post_init__(self) -> None:
         occ = np.asarray(self.occupied)
@@ -36,12 +39,13 @@ class OccupancyMap:
             raise MapFormatError(
                 f"map {self.name!r}: occupancy must be a non-empty 2D array, got shape {occ.shape}"
             )
-        if not np.isfinite(self.resolution) or self.resolution <= 0:
+        if not np.isfinite(self.resolution_m) or self.resolution_m <= 0:
             raise MapFormatError(
-                f"map {self.name!r}: resolution must be > 0 m/cell, got {self.resolution}"
+                f"map {self.name!r}: resolution must be > 0 m/cell, got {self.resolution_m}"
             )
         object.__setattr__(self, "occupied", np.ascontiguousarray(occ, dtype=bool))
-        object.__setattr__(self, "origin", (float(self.origin[0]), float(self.origin[1])))
+        object.__setattr__(self, "origin_xy", (float(self.origin_xy[0]), float(self.origin_xy[1])))
+        object.__setattr__(self, "frame", GridFrame(occ.shape, self.resolution_m, self.origin_xy))
 
     # --- sizes -------------------------------------------------------------------------------
     @property
@@ -51,48 +55,36 @@ class OccupancyMap:
 
     @property
     def width_m(self) -> float:
-        return self.shape[1] * self.resolution
+        return self.frame.width_m
 
     @property
     def height_m(self) -> float:
-        return self.shape[0] * self.resolution
+        return self.frame.height_m
 
     @property
     def bounds_m(self) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max) in world metres."""
-        x0, y0 = self.origin
-        return x0, y0, x0 + self.width_m, y0 + self.height_m
+        return self.frame.bounds_m
 
-    # --- frame conversions -------------------------------------------------------------------
+    # --- frame conversions (see GridFrame) ---------------------------------------------------
     def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
         """World (..., 2) metres -> integer cells (..., 2) as (ix, iy); may lie off the map."""
-        xy = np.asarray(xy, dtype=float)
-        rel = (xy - np.asarray(self.origin)) / self.resolution
-        return np.floor(rel).astype(np.int64)
+        return self.frame.world_to_cell(xy)
 
     def cell_to_world(self, cells: np.ndarray) -> np.ndarray:
         """Cells (..., 2) as (ix, iy) -> world (..., 2) metres of the cell centres."""
-        cells = np.asarray(cells, dtype=float)
-        return np.asarray(self.origin) + (cells + 0.5) * self.resolution
+        return self.frame.cell_to_world(cells)
 
     def contains_cell(self, cells: np.ndarray) -> np.ndarray:
         """Mask (...) of cells (..., 2) that lie on the map."""
-        cells = np.asarray(cells)
-        h, w = self.shape
-        return (
-            (cells[..., 0] >= 0) & (cells[..., 0] < w) & (cells[..., 1] >= 0) & (cells[..., 1] < h)
-        )
+        return self.frame.contains_cell(cells)
 
     def contains_world(self, xy: np.ndarray) -> np.ndarray:
-        return self.contains_cell(self.world_to_cell(xy))
+        return self.frame.contains_world(xy)
 
     def is_occupied_world(self, xy: np.ndarray, off_map: bool = True) -> np.ndarray:
         """Occupancy at world points (..., 2); points off the map count as ``off_map``."""
-        cells = self.world_to_cell(xy)
-        inside = self.contains_cell(cells)
-        h, w = self.shape
-        ix = np.clip(cells[..., 0], 0, w - 1)
-        iy = np.clip(cells[..., 1], 0, h - 1)
+        ix, iy, inside = self.frame.cells(xy)
         return np.where(inside, self.occupied[iy, ix], off_map)
 
     @property
@@ -104,5 +96,5 @@ class OccupancyMap:
         if occupied.shape != self.shape:
             raise ValueError(f"shape {occupied.shape} != map shape {self.shape}")
         return OccupancyMap(
-            occupied, self.resolution, self.origin, self.name if name is None else name
+            occupied, self.resolution_m, self.origin_xy, self.name if name is None else name
         )

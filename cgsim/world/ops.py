@@ -20,7 +20,7 @@ def crop(map: OccupancyMap, ix0: int, iy0: int, width: int, height: int) -> Occu
             f"its {w} x {h} cells"
         )
     sub = map.occupied[iy0 : iy0 + height, ix0 : ix0 + width]
-    return OccupancyMap(sub, map.resolution, (0.0, 0.0), name=f"{map.name}[crop {ix0},{iy0}]")
+    return OccupancyMap(sub, map.resolution_m, (0.0, 0.0), name=f"{map.name}[crop {ix0},{iy0}]")
 
 
 def resample(map: OccupancyMap, resolution_m: float) -> OccupancyMap:  # noqa: A002
@@ -29,7 +29,7 @@ def resample(map: OccupancyMap, resolution_m: float) -> OccupancyMap:  # noqa: A
     if not resolution_m > 0:
         raise ConfigError(f"map {map.name!r}: resample resolution must be > 0, got {resolution_m}")
     h, w = map.shape
-    ratio = resolution_m / map.resolution  # old cells per new cell
+    ratio = resolution_m / map.resolution_m  # old cells per new cell
     nw, nh = max(1, round(w / ratio)), max(1, round(h / ratio))
     integral = np.zeros((h + 1, w + 1), dtype=np.int64)
     integral[1:, 1:] = map.occupied.cumsum(0).cumsum(1)
@@ -48,13 +48,13 @@ def resample(map: OccupancyMap, resolution_m: float) -> OccupancyMap:  # noqa: A
         - integral[y1[:, None], x0[None, :]]
         + integral[y0[:, None], x0[None, :]]
     )
-    return OccupancyMap(count > 0, resolution_m, map.origin, name=map.name)
+    return OccupancyMap(count > 0, resolution_m, map.origin_xy, name=map.name)
 
 
 def inflate(map: OccupancyMap, clearance_m: float) -> np.ndarray:  # noqa: A002
     """(H, W) bool: cells whose centre is closer than ``clearance_m`` to an occupied cell's edge,
     or to the map edge (the boundary walls stand just outside it)."""
-    res = map.resolution
+    res = map.resolution_m
     padded = np.pad(map.occupied, 1, constant_values=True)
     centre_dist_m = ndimage.distance_transform_edt(~padded)[1:-1, 1:-1] * res
     return (centre_dist_m - res / 2) < clearance_m - 1e-9

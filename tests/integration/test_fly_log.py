@@ -93,7 +93,7 @@ def test_metadata_reproduces_the_run(flight):
     assert log.meta["start_xy"] == list(world.start_xy)
     assert log.meta["goal_xy"] == list(world.goal_xy)
     np.testing.assert_array_equal(log.world_map.occupied, world.map.occupied)
-    assert log.world_map.resolution == world.map.resolution
+    assert log.world_map.resolution_m == world.map.resolution_m
     assert log.obstacle_height_m == world.obstacle_height_m
     assert re.fullmatch(r"[0-9a-f]{40}(-dirty)?|unknown", log.meta["git_revision"])
     assert log.meta["format_version"] == F.FORMAT_VERSION

@@ -175,7 +175,7 @@ def _grid_path(free: np.ndarray, start: tuple[int, int]) -> list[tuple[int, int]
 @pytest.fixture(scope="module")
 def street():
     m = generate("street_blocks", 3)
-    clear = distance_transform_edt(~m.occupied) * m.resolution > 0.5
+    clear = distance_transform_edt(~m.occupied) * m.resolution_m > 0.5
     start = tuple(int(v) for v in np.argwhere(clear)[0])
     path = _grid_path(clear, start)
     path_xy = m.cell_to_world(np.array(path)[:, ::-1])

@@ -170,6 +170,6 @@ def test_every_shipped_study_plans_its_episodes():
     court = next(w for w in config.worlds if w.name == "berlin_court_0")
     # a world's own time limit wins over the study's 60 s
     assert build_world(court).time_limit_s == 120
-    assert build_world(court).map.resolution == 0.1  # Berlin's family scale
+    assert build_world(court).map.resolution_m == 0.1  # Berlin's family scale
     specs = plan_episodes(config)
     assert {s.world.time_limit_s for s in specs if "court" not in s.key} == {60}

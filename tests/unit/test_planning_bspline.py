@@ -4,7 +4,8 @@ import numpy as np
 
 from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.config import BsplineConfig
-from cgsim.planning.fields import GridFrame, obstacle_distance_m
+from cgsim.planning.fields import obstacle_distance_m
+from cgsim.types import GridFrame
 
 RES = 0.1
 FRAME = GridFrame((60, 100), RES, (0.0, 0.0))  # 10 m x 6 m

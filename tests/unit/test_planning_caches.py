@@ -8,10 +8,11 @@ from scipy.interpolate import CubicSpline
 
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.field_cache import FieldCache, inflated_grid, with_start_carved
-from cgsim.planning.fields import GridFrame, obstacle_distance_m
+from cgsim.planning.fields import obstacle_distance_m
 from cgsim.planning.maps import PlanningMap
 from cgsim.planning.reward import EvaluationMap
 from cgsim.planning.trajectory import PlanTrajectory, clamped_cubic_coefficients
+from cgsim.types import GridFrame
 
 RES = 0.1
 FRAME = GridFrame((60, 80), RES, (0.0, 0.0))

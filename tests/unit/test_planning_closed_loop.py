@@ -42,7 +42,7 @@ def _fly(preset: str, world: World, seed: int) -> dict:
     guidance.reset(world, np.random.default_rng(seed))
     m = world.map
     context = ContextMap.like(m)
-    clearance = obstacle_distance_m(m.occupied, m.resolution) - 0.5 * m.resolution
+    clearance = obstacle_distance_m(m.occupied, m.resolution_m) - 0.5 * m.resolution_m
     pos, vel = world.start_w.copy(), np.zeros(3)
     goal = np.asarray(world.goal_xy)
     plan_every = round(guidance.replan_period_s / DT_S)

@@ -5,9 +5,9 @@ import pytest
 
 from cgsim.planning.collision import BoxWorld
 from cgsim.planning.config import RewardConfig
-from cgsim.planning.fields import GridFrame
 from cgsim.planning.maps import PlanningMap
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
+from cgsim.types import GridFrame
 
 RES = 0.1
 H = 20

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from cgsim.planning.fields import GridFrame, obstacle_distance_m
+from cgsim.planning.fields import obstacle_distance_m
 from cgsim.planning.rrt import GridPlanner
+from cgsim.types import GridFrame
 
 RES = 0.1
 FRAME = GridFrame((100, 100), RES, (0.0, 0.0))  # 10 m x 10 m

@@ -149,8 +149,8 @@ def test_metadata_reproduces_config(flight):
         assert log.meta[key]
     assert log.meta["format"] == F.FORMAT_NAME and log.meta["format_version"] == F.FORMAT_VERSION
     np.testing.assert_array_equal(log.world_map.occupied, world_map.occupied)
-    assert log.world_map.resolution == world_map.resolution
-    assert log.world_map.origin == world_map.origin and log.world_map.name == "synthetic"
+    assert log.world_map.resolution_m == world_map.resolution_m
+    assert log.world_map.origin_xy == world_map.origin_xy and log.world_map.name == "synthetic"
     assert log.obstacle_height_m == height_m
     np.testing.assert_array_equal(
         log.grids["true_map"][0].values, world_map.occupied.astype(np.int8)

@@ -91,7 +91,7 @@ def test_berlin_crops_exact_and_few_boxes() -> None:
 def test_box_geometry_matches_cells() -> None:
     occ = np.zeros((4, 6), dtype=bool)
     occ[1:3, 2:5] = True  # one 3 x 2 block
-    m = OccupancyMap(occ, 0.5, origin=(10.0, -2.0))
+    m = OccupancyMap(occ, 0.5, origin_xy=(10.0, -2.0))
     boxes = extrude_boxes(m, 3.0)
     assert boxes.cells.tolist() == [[2, 1, 5, 3]]
     np.testing.assert_allclose(boxes.center_w[0], [10.0 + 1.75, -2.0 + 1.0, 1.5])

@@ -22,7 +22,7 @@ def corner_map() -> OccupancyMap:
     occ = np.zeros((3, 4), dtype=bool)
     occ[0, 0] = True
     occ[:, 3] = True
-    return OccupancyMap(occ, 0.25, origin=(1.5, -2.0), name="corner")
+    return OccupancyMap(occ, 0.25, origin_xy=(1.5, -2.0), name="corner")
 
 
 @pytest.mark.parametrize("ext", ["yaml", "map", "png", "pgm", "npy"])
@@ -31,15 +31,15 @@ def test_round_trip(tmp_path: Path, ext: str) -> None:
     save_map(m, tmp_path / f"m.{ext}")
     back = load_map(tmp_path / f"m.{ext}")
     assert np.array_equal(back.occupied, m.occupied)
-    assert back.resolution == pytest.approx(0.2)
+    assert back.resolution_m == pytest.approx(0.2)
 
 
 def test_yaml_keeps_resolution_and_origin(tmp_path: Path) -> None:
     save_map(corner_map(), tmp_path / "c.yaml")
     back = load_map(tmp_path / "c.yaml")
-    assert back.resolution == 0.25 and back.origin == (1.5, -2.0)
+    assert back.resolution_m == 0.25 and back.origin_xy == (1.5, -2.0)
     assert np.array_equal(back.occupied, corner_map().occupied)
-    assert load_map(tmp_path / "c.yaml", resolution_m=0.5).resolution == 0.5
+    assert load_map(tmp_path / "c.yaml", resolution_m=0.5).resolution_m == 0.5
 
 
 def test_file_row_order_is_north_first(tmp_path: Path) -> None:
@@ -57,7 +57,7 @@ def test_movingai_crlf_and_all_characters(tmp_path: Path) -> None:
     m = load_map(tmp_path / "a.map", resolution_m=0.5)
     assert m.occupied.tolist() == [[True, True, True, False, False, False, False],
                                    [False, False, False, True, True, True, True]]  # fmt: skip
-    assert m.resolution == 0.5
+    assert m.resolution_m == 0.5
 
 
 @pytest.mark.parametrize(

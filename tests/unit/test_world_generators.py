@@ -16,7 +16,7 @@ from cgsim.world.ops import inflate
 def test_same_seed_same_map_and_seeds_differ(kind: str) -> None:
     a, b, c = generate(kind, 5), generate(kind, 5), generate(kind, 6)
     assert np.array_equal(a.occupied, b.occupied)
-    assert a.resolution == 0.2
+    assert a.resolution_m == 0.2
     assert 20.0 <= a.width_m <= 32.0 and 20.0 <= a.height_m <= 32.0
     differ = np.mean(a.occupied != c.occupied)
     assert differ > 0.02  # measured 0.08 (forest, dead_end) .. 0.28 (street_blocks)
@@ -68,7 +68,7 @@ def test_dead_end_traps_the_straight_line() -> None:
 def test_resolution_and_size_params() -> None:
     m = generate("rooms", 1, resolution_m=0.1, size_m=20.0, size_y_m=12.0)
     assert m.shape == (120, 200)
-    assert m.resolution == 0.1
+    assert m.resolution_m == 0.1
 
 
 def test_bad_kind_and_params_raise() -> None:

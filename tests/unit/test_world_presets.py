@@ -61,7 +61,7 @@ def test_default_world_is_a_dead_end_between_start_and_goal() -> None:
 @pytest.mark.skipif(not HAVE_SHARED, reason=f"shared maps not present at {shared_maps_dir()}")
 def test_berlin_crop_scale() -> None:
     w = load_world("berlin_crop")
-    assert w.map.shape == (256, 256) and w.map.resolution == 0.1
+    assert w.map.shape == (256, 256) and w.map.resolution_m == 0.1
     assert w.map.occupied_fraction > 0.45  # dense: measured 0.515
 
 
@@ -89,7 +89,7 @@ def test_toml_path_and_relative_map_file(tmp_path: Path) -> None:
     body = 'start = [1.0, 12.0]\ngoal = [23.0, 12.0]\n[map]\nfile = "f.npy"\nresolution_m = 0.2\n'
     body += "crop = [0, 10, 120, 100]\nresample_m = 0.4\n"
     w = load_world(_toml(tmp_path, body))
-    assert w.map.shape == (50, 60) and w.map.resolution == 0.4
+    assert w.map.shape == (50, 60) and w.map.resolution_m == 0.4
 
 
 @pytest.mark.parametrize(
@@ -161,7 +161,7 @@ def test_map_file_at_its_family_scale() -> None:
     path = shared_maps_dir() / "movingai" / "Berlin_0_1024.map"
     spec = map_file_spec(path, (64 + 1.5, 8.6), (64 + 25.0, 25.0))  # crop x0 = 640 cells
     full = build_world(spec)
-    assert full.map.resolution == 0.1
+    assert full.map.resolution_m == 0.1
     crop = load_world("berlin_crop").map
     assert np.array_equal(full.map.occupied[0:256, 640:896], crop.occupied)
 

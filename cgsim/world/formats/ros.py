@@ -112,8 +112,8 @@ def save_ros_yaml(map: OccupancyMap, path: Path) -> None:  # noqa: A002
     Image.fromarray(grey, mode="L").save(image_path)
     meta = {
         "image": image_path.name,
-        "resolution": float(map.resolution),
-        "origin": [float(map.origin[0]), float(map.origin[1]), 0.0],
+        "resolution": float(map.resolution_m),
+        "origin": [float(map.origin_xy[0]), float(map.origin_xy[1]), 0.0],
         "negate": 0,
         "occupied_thresh": 0.65,
         "free_thresh": 0.196,
