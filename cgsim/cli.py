@@ -30,6 +30,9 @@ COMMAND_MODULES = (
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cgsim", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"cgsim {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (for bug reports)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -51,11 +54,32 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except CgsimError as exc:
+        if args.debug:
+            raise
         print(f"cgsim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        # a file the user named cannot be read or written (missing folder, permissions, disk full)
+        if args.debug or isinstance(exc, BrokenPipeError):
+            if isinstance(exc, BrokenPipeError):
+                return _closed_pipe()
+            raise
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"cgsim {args.command}: error:{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"cgsim {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _closed_pipe() -> int:
+    """The reader of our output went away (``cgsim log info --json | head -1``): stop quietly."""
+    import os
+
+    # point stdout at /dev/null so the interpreter's final flush does not raise again
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return 0
 
 
 if __name__ == "__main__":

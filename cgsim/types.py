@@ -209,6 +209,9 @@ class GuidanceOutput:
 
     plan: LoggedPlan | None = None
     """The replan just made, or None (a scripted flight does not plan)."""
+    ess: float | None = None
+    """Effective sample size 1 / sum w^2 of the replan's importance weights (of L samples), or
+    None when it weighed no samples (no plan, or a hold at the goal)."""
     predicted_occupancy: np.ndarray | None = None  # (H, W) float32 in [0, 1], [iy, ix]
     """P(occupied) of a map prediction made since the previous update (logged as the
     "predicted" layer), or None when there is no new one."""

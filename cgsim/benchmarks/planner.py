@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 
@@ -183,7 +184,7 @@ def _flight(world_name: str, repeats: int) -> dict:
 
     world = load_world(world_name)
     cfg = load_planner_config(FLIGHT_PLANNER)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for _ in range(repeats):
         guidance = ItbrGuidance(cfg)
         cpu0 = time.process_time()

@@ -19,7 +19,7 @@ from cgsim.errors import CgsimError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.raycast import raycast_grid
 from cgsim.sim import constants as C
-from cgsim.sim.range_sensor import PLANAR_360, RangeSensor
+from cgsim.sim.range_sensor import PLANAR_360, RangeSensor, Scan
 from cgsim.sim.scene import build_model
 from cgsim.world.extrude import OBSTACLE_GEOM_GROUP
 from cgsim.world.spec import World
@@ -83,7 +83,7 @@ def run(repeats: int = 5) -> dict:
 
     # MuJoCo scan: placing the body is not timed (a flight has the pose already)
     wall, cpu = [], []
-    scans = []
+    scans: list[Scan] = []
     for _ in range(repeats):
         t_wall = t_cpu = 0.0
         scans = []

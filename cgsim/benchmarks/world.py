@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,7 @@ def run(repeats: int) -> dict:
     if not path.is_file():
         return {"skipped": f"{path} not found (set CGSIM_SHARED_MAPS)"}
     berlin = load_map(path, 0.1)
-    crops = []
+    crops: list[dict[str, Any]] = []
     for ix, iy in dense_crops(berlin.occupied):
         m = crop(berlin, ix, iy, CROP_CELLS, CROP_CELLS)
         n_occ = int(m.occupied.sum())

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 
+from cgsim import strict_json
 from cgsim.errors import ConfigError
 
 # target name -> module in cgsim.benchmarks with `run(repeats: int) -> dict`
@@ -38,7 +38,7 @@ def _run(args: argparse.Namespace) -> int:
         module = importlib.import_module(TARGETS[name])
         results[name] = module.run(repeats=args.repeats)
     out = results[names[0]] if len(names) == 1 else results
-    text = json.dumps(out, indent=2)
+    text = strict_json.dumps(out, indent=2)
     print(text)
     if args.out:
         with open(args.out, "w") as f:

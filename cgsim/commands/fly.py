@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 
 import numpy as np
 
+from cgsim import strict_json
 from cgsim.errors import ConfigError
 from cgsim.run.episode import EpisodeConfig
 from cgsim.run.flight import FlightRequest, fly
@@ -129,7 +129,7 @@ def _run(args: argparse.Namespace) -> int:
     if log_path is not None:
         summary["log"] = str(log_path)
     if args.json:
-        print(json.dumps(summary))
+        print(strict_json.dumps(summary))
     else:
         for key, value in summary.items():
             print(f"{key:>22}: {value}")

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from cgsim import strict_json
 from cgsim.record import log_info, recover
 
 
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _info(args: argparse.Namespace) -> int:
     info = log_info(args.file)
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(strict_json.dumps(info, indent=2))
         return 0
     state = "complete" if info["complete"] else "INCOMPLETE (recover it with `cgsim log recover`)"
     kind = (
@@ -40,7 +40,7 @@ def _info(args: argparse.Namespace) -> int:
             print(f"  {key}: {run[key]}")
     if info["summary"]:
         brief = {k: v for k, v in info["summary"].items() if not isinstance(v, (dict, list))}
-        print(f"  summary: {json.dumps(brief)}")
+        print(f"  summary: {strict_json.dumps(brief)}")
     width = max((len(c["topic"]) for c in info["channels"]), default=5)
     print(f"  {'topic':<{width}}  {'schema':<26} messages")
     for c in info["channels"]:
@@ -51,7 +51,7 @@ def _info(args: argparse.Namespace) -> int:
 def _recover(args: argparse.Namespace) -> int:
     report = recover(args.file, args.out, overwrite=args.overwrite)
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(strict_json.dumps(report, indent=2))
         return 0
     lost = report["bytes_lost"]
     print(

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
+
+from cgsim import strict_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +41,7 @@ def _train(args: argparse.Namespace) -> int:
         cfg.validate("--steps")
     result = train(cfg, resume=args.resume, max_minutes=args.max_minutes)
     print(
-        json.dumps(
+        strict_json.dumps(
             {
                 "steps": result.steps,
                 "minutes": round(result.minutes, 2),
@@ -62,5 +63,5 @@ def _eval(args: argparse.Namespace) -> int:
         scale_study=not args.no_scale_study,
     )
     report = run_eval(cfg)
-    print(json.dumps(report["summary"], indent=2))
+    print(strict_json.dumps(report["summary"], indent=2))
     return 0

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from pathlib import Path
 
+from cgsim import strict_json
 from cgsim.errors import ConfigError
 
 
@@ -66,7 +66,7 @@ def _run(args: argparse.Namespace) -> int:
         done = done_keys(out, args.retry_errors)
         todo = sum(s.key not in done for s in specs)
         print(
-            json.dumps(
+            strict_json.dumps(
                 {"study": config.name, "episodes": len(specs), "to_run": todo, "out": str(out)}
             )
         )
@@ -82,5 +82,5 @@ def _run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
     )
     summary = run_sweep(config, options)
-    print(json.dumps(summary.to_dict()))
+    print(strict_json.dumps(summary.to_dict()))
     return 0

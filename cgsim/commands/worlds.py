@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from cgsim import strict_json
 from cgsim.world.presets import DEFAULT_WORLD, list_presets
 
 
@@ -26,7 +26,7 @@ def _run(args: argparse.Namespace) -> int:
             }
             for p in presets
         ]
-        print(json.dumps(rows, indent=2))
+        print(strict_json.dumps(rows, indent=2))
         return 0
     name_w = max([len("name")] + [len(p.name) + 2 for p in presets])
     fam_w = max([len("family")] + [len(p.family) for p in presets])

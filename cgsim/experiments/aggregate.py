@@ -11,6 +11,9 @@ import numpy as np
 from cgsim.experiments.stats import Estimate, mean_interval, wilson_interval
 
 PLANNER_ORDER = ("ci", "cn", "cg", "oracle")
+UNREACHABLE = "unreachable"
+"""The outcome of an episode whose goal the true map does not connect to its start: not flown,
+so it is counted apart and enters no rate or mean (``cgsim.run.episode.Outcome``)."""
 
 
 def planner_sort_key(name: str) -> tuple[int, str]:
@@ -32,9 +35,10 @@ def row_context(row: dict[str, Any]) -> float:
 
 
 def final_value(row: dict[str, Any], series: str) -> float:
-    """Last value of a per-step series; NaN when the row has none (M_Acc without a predictor)."""
+    """Last value of a per-step series; NaN when the row has none (M_Acc without a predictor,
+    an episode not flown) or it is null (a non-finite value written as strict JSON)."""
     values = (row.get("series") or {}).get(series) or []
-    return float(values[-1]) if values else math.nan
+    return float(values[-1]) if values and values[-1] is not None else math.nan
 
 
 @dataclass
@@ -45,7 +49,7 @@ class GroupStats:
     initial_context: float
     planner: str
     n: int
-    """Episodes that flew (error rows are counted apart)."""
+    """Episodes that flew (error and unreachable rows are counted apart)."""
     n_errors: int
     success: Estimate
     collision: Estimate
@@ -55,6 +59,8 @@ class GroupStats:
     n_eff_final: Estimate
     m_acc_final: Estimate
     """Map accuracy on unobserved cells at the end (predictor planners only)."""
+    n_unreachable: int = 0
+    """Episodes not flown because the goal was unreachable on the true map."""
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -63,6 +69,7 @@ class GroupStats:
             "planner": self.planner,
             "n": self.n,
             "n_errors": self.n_errors,
+            "n_unreachable": self.n_unreachable,
         }
         for name in ("success", "collision", "path_length_m", "spl", "n_eff_final", "m_acc_final"):
             out[name] = getattr(self, name).to_dict()
@@ -84,7 +91,8 @@ def aggregate(
     """One GroupStats per (family, initial context, planner), in report order."""
     out = []
     for (family, context, planner), members in group_rows(rows).items():
-        flown = [r for r in members if r.get("status") == "ok"]
+        ok = [r for r in members if r.get("status") == "ok"]
+        flown = [r for r in ok if r["outcome"] != UNREACHABLE]
         outcomes = [r["outcome"] for r in flown]
         successes = [r for r in flown if r["outcome"] == "goal"]
 
@@ -97,13 +105,14 @@ def aggregate(
                 initial_context=context,
                 planner=planner,
                 n=len(flown),
-                n_errors=len(members) - len(flown),
+                n_errors=len(members) - len(ok),
                 success=wilson_interval(outcomes.count("goal"), len(flown), confidence),
                 collision=wilson_interval(outcomes.count("collision"), len(flown), confidence),
                 path_length_m=mean([r["summary"]["path_length_m"] for r in successes]),
                 spl=mean([r["summary"]["spl"] for r in flown]),
                 n_eff_final=mean([final_value(r, "n_eff") for r in flown]),
                 m_acc_final=mean([final_value(r, "m_acc_unobserved") for r in flown]),
+                n_unreachable=len(ok) - len(flown),
             )
         )
     return out

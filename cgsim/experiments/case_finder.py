@@ -63,39 +63,69 @@ def find_cases(
     min_straight_m: float = 3.0,
     tries_per_case: int = 40,
 ) -> list[Case]:
-    """Up to ``n`` fair cases on one map (fewer when the map has no room for them)."""
+    """Up to ``n`` fair cases on one map (fewer when the map has no room for them).
+
+    Each try draws a start among the clear cells, runs one Dijkstra from it and draws the goal
+    among the clear cells that pass every test (a try fails only when no goal would)."""
     clear = clearance_field_m(occupied, resolution_m)
     free = clear >= clearance_m
     if free.sum() < 2:
         return []
-    labels, _ = ndimage.label(free, structure=np.ones((3, 3)))
     graph = _graph(free)
-    h, w = free.shape
+    w = free.shape[1]
     free_cells = np.flatnonzero(free)
+    fy, fx = np.divmod(free_cells, w)
     cases: list[Case] = []
     for _ in range(n * tries_per_case):
         if len(cases) >= n:
             break
-        s, g = rng.choice(free_cells, size=2, replace=False)
-        sy, sx = divmod(int(s), w)
-        gy, gx = divmod(int(g), w)
-        if labels[sy, sx] != labels[gy, gx]:
-            continue
-        straight = float(np.hypot(gx - sx, gy - sy)) * resolution_m
-        if straight < min_straight_m:
-            continue
-        dist = dijkstra(graph, directed=False, indices=int(s), limit=np.inf)[int(g)]
-        path = float(dist) * resolution_m
+        s = int(rng.choice(free_cells))
+        sy, sx = divmod(s, w)
+        dist = dijkstra(graph, directed=False, indices=s)[free_cells] * resolution_m
+        straight = np.hypot(fx - sx, fy - sy) * resolution_m
         # an 8-connected path is at most 1/cos(22.5 deg) = 1.0824 times the taut one: dividing
         # by it keeps the detour test conservative
-        if not np.isfinite(path) or path / EIGHT_CONNECTED_EXCESS < detour_min * straight:
+        ok = (
+            np.isfinite(dist)
+            & (straight >= min_straight_m)
+            & (dist / EIGHT_CONNECTED_EXCESS >= detour_min * straight)
+        )
+        if not ok.any():
             continue
+        k = int(rng.choice(np.flatnonzero(ok)))
+        gy, gx = int(fy[k]), int(fx[k])
         cases.append(
             Case(
                 start_xy=(round((sx + 0.5) * resolution_m, 2), round((sy + 0.5) * resolution_m, 2)),
                 goal_xy=(round((gx + 0.5) * resolution_m, 2), round((gy + 0.5) * resolution_m, 2)),
-                path_m=round(path, 2),
-                straight_m=round(straight, 2),
+                path_m=round(float(dist[k]), 2),
+                straight_m=round(float(straight[k]), 2),
             )
         )
     return cases
+
+
+def case_path_m(
+    occupied: np.ndarray,
+    resolution_m: float,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+    clearance_m: float = 0.3,
+) -> float:
+    """Shortest 8-connected path (m) between the cells of two points (map frame, origin at the
+    south-west corner) through cells keeping ``clearance_m``; inf when there is none or an end
+    lacks the clearance. Checks a stored case against the map it is flown on."""
+    clear = clearance_field_m(occupied, resolution_m)
+    free = clear >= clearance_m
+    h, w = free.shape
+    ends = []
+    for x, y in (start_xy, goal_xy):
+        ix, iy = int(np.floor(x / resolution_m)), int(np.floor(y / resolution_m))  # as GridFrame
+        if not (0 <= ix < w and 0 <= iy < h and free[iy, ix]):
+            return float("inf")
+        ends.append(iy * w + ix)
+    dist = dijkstra(_graph(free), directed=False, indices=ends[0])[ends[1]]
+    return float(dist) * resolution_m
+
+
+__all__ = ["EIGHT_CONNECTED_EXCESS", "Case", "case_path_m", "clearance_field_m", "find_cases"]

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cgsim.errors import CgsimError, ConfigError
+from cgsim.errors import CgsimError, ConfigError, WorldError
 from cgsim.experiments.config import SweepConfig
 from cgsim.planning import list_planner_presets, load_planner_config
+from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
 from cgsim.world.build import build_world
 from cgsim.world.schema import WorldSpec
 
@@ -87,27 +88,44 @@ def check_sensor(name: str, source: str) -> None:
 def plan_episodes(
     config: SweepConfig, logs_dir: Path | None = None, check: bool = True
 ) -> list[EpisodeSpec]:
-    """Check every world (it builds), planner and the sensor, then list the episodes (world-major
-    order). ``check=False`` skips the checks (for tests of the expansion alone)."""
+    """Check every world (it builds), planner and the sensor, and every world's start and goal
+    (room for the largest ``safety.drone_radius_m`` of the study's planners), then list the
+    episodes (world-major order). ``check=False`` skips the checks (for tests of the expansion
+    alone)."""
     if check:
+        worlds = []
         for spec in config.worlds:
             try:
-                build_world(spec)
+                worlds.append(build_world(spec))
             except CgsimError as exc:
                 raise ConfigError(f"{config.source}: world {spec.name!r}: {exc}") from None
         for i, planner in enumerate(config.planners):
             check_planner(planner, config.source, i)
         check_sensor(config.sensor, config.source)
-    specs = []
-    for world in config.worlds:
+        radius_m = max(
+            (load_planner_config(p).safety.drone_radius_m for p in config.planners),
+            default=DRONE_RADIUS_M,
+        )
+        for spec, world in zip(config.worlds, worlds, strict=True):
+            try:
+                check_endpoints(world, radius_m)
+            except CgsimError as exc:
+                what = str(exc).removeprefix(f"{world.source or world.name}: ")
+                raise WorldError(f"{config.source}: world {spec.name!r}: {what}") from None
+    episodes: list[EpisodeSpec] = []
+    for world_spec in config.worlds:
         for planner in config.planners:
             for fraction in config.initial_context:
                 for seed in config.seeds:
-                    spec = EpisodeSpec(config.name, world, planner, seed, fraction, config.sensor)
+                    episode = EpisodeSpec(
+                        config.name, world_spec, planner, seed, fraction, config.sensor
+                    )
                     if logs_dir is not None:
-                        spec = dataclasses.replace(spec, log_path=str(logs_dir / log_name(spec)))
-                    specs.append(spec)
-    return specs
+                        episode = dataclasses.replace(
+                            episode, log_path=str(logs_dir / log_name(episode))
+                        )
+                    episodes.append(episode)
+    return episodes
 
 
 def log_name(spec: EpisodeSpec) -> str:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cgsim import strict_json
 from cgsim.errors import ConfigError
 from cgsim.experiments import plots
 from cgsim.experiments.aggregate import GroupStats, aggregate, row_family
@@ -46,13 +45,19 @@ def render_tables(stats: list[GroupStats], confidence: float = 0.95) -> str:
         lines = [header, rule]
         for s in members:
             cells = [getattr(s, name).format(percent=pct) for name, _, pct in cols]
-            n_text = f"{s.n}" + (f" (+{s.n_errors} err)" if s.n_errors else "")
+            n_text = (
+                f"{s.n}"
+                + (f" (+{s.n_errors} err)" if s.n_errors else "")
+                + (f" (+{s.n_unreachable} unreachable)" if s.n_unreachable else "")
+            )
             lines.append(f"| {s.planner} | {n_text} | " + " | ".join(cells) + " |")
         blocks.append(head + "\n".join(lines))
     note = (
         f"Values are means (rates as %) with {100 * confidence:.0f} % confidence intervals in "
         "brackets: Wilson for rates, Student t for means. Path length is over successful "
-        "flights; N_eff and M_Acc are the values at the end of each flight."
+        "flights; N_eff and M_Acc are the values at the end of each flight. Episodes whose goal "
+        "the true map does not connect to the start are not flown and are counted apart "
+        "(unreachable)."
     )
     return note + "\n\n" + "\n\n".join(blocks)
 
@@ -152,19 +157,8 @@ def write_report(
         render_errors(rows),
     ]
     (out / "stats.json").write_text(
-        json.dumps(_finite([s.to_dict() for s in stats]), indent=1) + "\n"
+        strict_json.dumps([s.to_dict() for s in stats], indent=1) + "\n"
     )
     md = out / "report.md"
     md.write_text("\n\n".join(parts) + "\n")
     return md
-
-
-def _finite(value: Any) -> Any:
-    """NaN/inf -> None, so stats.json is strict JSON."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_finite(v) for v in value]
-    return value

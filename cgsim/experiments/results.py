@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from cgsim import strict_json
 from cgsim.errors import ConfigError
 
 ROW_VERSION = 1
@@ -73,7 +74,7 @@ class ResultsWriter:
             f.truncate(data.rfind(b"\n") + 1)
 
     def append(self, row: dict[str, Any]) -> None:
-        self._file.write(json.dumps(row, separators=(",", ":"), allow_nan=True) + "\n")
+        self._file.write(strict_json.dumps(row, separators=(",", ":")) + "\n")
         self._file.flush()
         os.fsync(self._file.fileno())
 

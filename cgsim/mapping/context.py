@@ -51,7 +51,7 @@ class ContextMap:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.state.shape  # type: ignore[return-value]
+        return self.state.shape
 
     @property
     def frame(self) -> GridFrame:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from cgsim.errors import ConfigError
 from cgsim.paths import PLANNERS_DIR
@@ -36,12 +36,28 @@ class SamplerConfig(_Table):
     dt_s: float = setting(0.1, gt=0)
     """Duration of one step of the single-integrator rollout."""
     beta: float = setting(0.04, gt=0)
-    """Inverse temperature of the importance weights w = exp(beta J)."""
+    """Inverse temperature of the importance weights w = exp(beta J) (``beta_mode = "fixed"``;
+    with ``"ess"`` the value kept while its ESS lies in ``ess_target``)."""
+    beta_mode: Literal["fixed", "ess"] = setting("ess", choices=("fixed", "ess"))
+    """``"fixed"``: beta as given (the paper, 0.04). ``"ess"``: per replan, beta is rescaled
+    against the spread of J (bisection on log beta) so that the effective sample size
+    1 / sum w^2 lies in ``ess_target``."""
+    ess_target: tuple[float, float] = setting((10.0, 40.0))
+    """[lo, hi] band of the effective sample size (of L samples) in ``beta_mode = "ess"``."""
     include_mean: bool = True
     """Whether sample 0 is the mean of Q_t itself (noise-free)."""
     limit_accel: bool = True
     """Also limit each sampled sequence's velocity change to ``limits.accel_max_m_s2`` from the
     current velocity (a flyable reference for the tracking controller)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        lo, hi = self.ess_target
+        if not 1 <= lo <= hi <= self.num_samples:
+            raise ConfigError(
+                f"{self.where}: field 'sampler.ess_target' = {list(self.ess_target)!r}: need "
+                f"1 <= lo <= hi <= sampler.num_samples = {self.num_samples}"
+            )
 
 
 @dataclass(frozen=True)
@@ -49,14 +65,19 @@ class SigmaConfig(_Table):
     """Standard deviation of Q_t's velocity actions along the horizon (per axis, m/s).
 
     sigma_k = start + (end - start) * (k / (H - 1)) ** exponent for steps k = 0 .. H-1, so the
-    spread is small at the current state and grows to the horizon.
+    spread is small at the current state and grows to the horizon. The paper's independent
+    steps (start 0.02, end 0.3, correlation 0) spread the samples only ~0.08 m (per axis) at the
+    3 s horizon; the defaults (0.1, 0.5, correlation 0.9) spread them ~0.33 m at full speed.
     """
 
     prefix = "sigma"
 
-    start_m_s: float = setting(0.02, ge=0)
-    end_m_s: float = setting(0.3, ge=0)
+    start_m_s: float = setting(0.1, ge=0)
+    end_m_s: float = setting(0.5, ge=0)
     exponent: float = setting(1.0, gt=0)
+    correlation: float = setting(0.9, ge=0, lt=1)
+    """rho of the AR(1) noise along the horizon: n_k = rho n_{k-1} + sqrt(1 - rho^2) sigma_k e_k
+    (0: independent steps, the paper's Q_t)."""
     goal_slow_radius_m: float = setting(1.0, ge=0)
     """Within this distance of the goal sigma shrinks linearly, so the drone comes to rest."""
 

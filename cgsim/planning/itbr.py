@@ -5,8 +5,9 @@ Each replan (``update``):
 2. RRT* (+ fallback link) and a B-spline give the mean path, timed within the speed limits;
 3. Q_t is a Gaussian over velocity sequences around it (sigma growing along the horizon);
 4. L sampled sequences are rolled out and scored (``reward.trajectory_returns``);
-5. the weighted mean (w = softmax(beta J)) is executed; python-fcl checks it (and the mean)
-   against 3D boxes of the certain obstacles and falls back to the mean, or to a hover, if it hits.
+5. the weighted mean (w = softmax(beta J), beta fixed or matched to an ESS band) is executed;
+   python-fcl checks it (and the mean) against 3D boxes of the certain obstacles and falls back
+   to the mean, or to a hover, if it hits.
 ``update`` returns a ``GuidanceOutput``: the plan, a new prediction of a predicting provider
 (``cg``) and its belief map. ``setpoint`` evaluates the executed plan's cubic spline; the altitude
 stays at the world's.
@@ -32,6 +33,7 @@ from cgsim.planning.rrt import GridPlanner, MeanPath
 from cgsim.planning.sampler import (
     DefaultPolicy,
     effective_sample_size,
+    ess_weights,
     importance_weights,
     limit_accel,
     rollout,
@@ -65,6 +67,8 @@ class ItbrPlan:
     mean_collides: bool = False
     ess: float = 0.0
     """Effective sample size 1 / sum w^2."""
+    beta: float = 0.0
+    """The inverse temperature the weights used (``sampler.beta``, or the ESS-matched one)."""
     timings: dict[str, float] = field(default_factory=dict)
     """Seconds per stage: map, rrt, bspline, sample (sample + score + weight), fcl, total."""
 
@@ -98,6 +102,8 @@ class ItbrGuidance:
         self._prev_mean: MeanPath | None = None
         self._boxes: BoxWorld | None = None
         self._fields = FieldCache()
+        self.last_beta = config.sampler.beta
+        """The inverse temperature of the latest ``sample_and_weight``."""
 
     # --- Guidance ---------------------------------------------------------------------------
     def reset(self, world: World, rng: np.random.Generator) -> None:
@@ -201,6 +207,7 @@ class ItbrGuidance:
             safety=safety,
             mean_collides=mean_collides,
             ess=effective_sample_size(weights),
+            beta=self.last_beta,
             timings=timings,
         )
         self._record(plan, time.perf_counter() - t_begin)
@@ -208,13 +215,16 @@ class ItbrGuidance:
 
     def _output(self) -> GuidanceOutput:
         """The last plan, and a predicting provider's new prediction (if any) and belief."""
+        plan = self.last_plan
+        ess = None if plan is None or plan.rrt_method == "rest" else plan.ess
         if self._predicting is None:
-            return GuidanceOutput(plan=self.last_plan)
+            return GuidanceOutput(plan=plan, ess=ess)
         prob = self._predicting.predicted_occupancy()
         new = prob is not None and prob is not self._reported_prediction
         self._reported_prediction = prob
         return GuidanceOutput(
-            plan=self.last_plan,
+            plan=plan,
+            ess=ess,
             predicted_occupancy=prob if new else None,
             belief_map=self._predicting.belief_map(),
         )
@@ -237,7 +247,9 @@ class ItbrGuidance:
         slow = cfg.sigma.goal_slow_radius_m
         scale = 1.0 if slow <= 0 else min(1.0, dist_goal / slow)
         sigma = sigma_schedule(cfg.sigma, sc.horizon_steps, scale)
-        policy = DefaultPolicy.from_mean_positions(start_xy, mean_xy, sigma, sc.dt_s)
+        policy = DefaultPolicy.from_mean_positions(
+            start_xy, mean_xy, sigma, sc.dt_s, cfg.sigma.correlation
+        )
         actions = policy.sample_actions(
             sc.num_samples, self._rng, lim.speed_max_m_s, sc.include_mean
         )
@@ -258,7 +270,10 @@ class ItbrGuidance:
             lim.speed_max_m_s,
             sc.dt_s,
         )
-        weights = importance_weights(returns, sc.beta)
+        if sc.beta_mode == "ess":
+            weights, self.last_beta = ess_weights(returns, sc.beta, sc.ess_target)
+        else:
+            weights, self.last_beta = importance_weights(returns, sc.beta), sc.beta
         exec_actions = np.einsum("l,lhd->hd", weights, actions)
         return positions, actions, returns, weights, rollout(start_xy, exec_actions, sc.dt_s)
 

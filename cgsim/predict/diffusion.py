@@ -34,7 +34,9 @@ def default_device() -> torch.device:
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
 
 
-def context_tensors(state: np.ndarray, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+def context_tensors(
+    state: np.ndarray | torch.Tensor, device: torch.device
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(value, known) floats from int8 states (..., H, W): value +1 occ, -1 free, 0 unknown."""
     s = torch.as_tensor(state, device=device)
     known = (s >= 0).float()
@@ -80,6 +82,7 @@ def sample_tiles(
         sigma = cfg.eta * ((1 - ab_s) / (1 - ab_t) * (1 - ab_t / ab_s)).clamp(min=0).sqrt()
         z = torch.randn(b, t_h, t_w, generator=generator, device=device)
         x = ab_s.sqrt() * x0 + (1 - ab_s - sigma**2).clamp(min=0).sqrt() * eps + sigma * z
+    assert prob_first is not None  # cfg.steps >= 1
     prob = prob_first.view(n, k, t_h, t_w).mean(1)
     return prob.cpu().numpy(), p.view(n, k, t_h, t_w).cpu().numpy()
 

@@ -16,10 +16,14 @@ import numpy as np
 
 from cgsim.errors import MapFormatError
 from cgsim.world.build import build_map
+from cgsim.world.formats import MapFormat
 from cgsim.world.ops import resample
 from cgsim.world.schema import MapSpec
 
-REAL_FORMATS = {".map": ("movingai", "auto"), ".png": ("houseexpo", "houseexpo")}
+REAL_FORMATS: dict[str, tuple[str, MapFormat]] = {
+    ".map": ("movingai", "auto"),
+    ".png": ("houseexpo", "houseexpo"),
+}
 """File suffix -> (family, loader format) of the benchmark maps trained on."""
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import overload
 
 import numpy as np
 
@@ -101,7 +102,11 @@ class PlanFrames(Sequence[PlanFrame]):
     def __len__(self) -> int:
         return len(self._raw)
 
-    def __getitem__(self, i):  # type: ignore[override]
+    @overload
+    def __getitem__(self, i: int) -> PlanFrame: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[PlanFrame]: ...
+    def __getitem__(self, i: int | slice) -> PlanFrame | list[PlanFrame]:
         if isinstance(i, slice):
             return [self[k] for k in range(*i.indices(len(self)))]
         k = range(len(self))[i]  # normalises negatives, raises IndexError

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -60,7 +62,7 @@ def _points(line) -> np.ndarray:
 
 def _decode_grid(msg, t_s: float) -> GridFrame:
     field = msg.fields[0]
-    dtype = {
+    dtype: dict[str, npt.DTypeLike] = {
         F.GRID_FIELD_INT8: np.int8,
         F.GRID_FIELD_FLOAT32: "<f4",
         F.GRID_FIELD_PROB_U8: np.uint8,
@@ -81,7 +83,7 @@ def _decode_laser_scan(msg, t_s: float, max_range_m: float) -> ScanFrame:
     angles = np.linspace(msg.start_angle, msg.end_angle, len(ranges))
     q = msg.pose.orientation
     rot = quat_wxyz_to_rotation(
-        np.array([q.w, q.x, q.y, q.z]) if (q.w or q.x or q.y or q.z) else [1, 0, 0, 0]
+        np.array([q.w, q.x, q.y, q.z]) if (q.w or q.x or q.y or q.z) else np.array([1, 0, 0, 0])
     )
     dirs = np.column_stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)]) @ rot.T
     hit = np.isfinite(ranges)
@@ -192,7 +194,7 @@ def _read(path: Path, reader, summary) -> FlightLog:
     scans: list[ScanFrame] = []
     grids: dict[str, list[GridFrame]] = defaultdict(list)
     plans: list[tuple[float, bytes]] = []
-    plan_decoder = None
+    plan_decoder: Callable[[bytes], Any] | None = None
     metrics: dict[str, list[tuple[float, float]]] = defaultdict(list)
     texts: list[TextEntry] = []
     # file order (no heap merge: ~0.4 s faster on a 60 s log); each series is sorted below
@@ -244,6 +246,7 @@ def _read(path: Path, reader, summary) -> FlightLog:
         series[k] = (np.array([t for t, _ in v]), np.array([x for _, x in v]))
 
     def decode_plan(raw: bytes, t_s: float) -> PlanFrame:
+        assert plan_decoder is not None  # set with the first plan message
         return _decode_plan(plan_decoder(raw), t_s)
 
     return FlightLog(

@@ -64,6 +64,7 @@ def recover(
     with tmp.open("wb") as f:
         writer = Writer(f, compression=CompressionType.ZSTD)
         header = scan.header
+        assert header is not None  # scan_stream raises on a file without one
         writer.start(profile=header.profile, library=f"{header.library}; recovered by cgsim")
         schema_ids = {
             sid: writer.register_schema(s.name, s.encoding, s.data)
@@ -80,10 +81,10 @@ def recover(
                 writer.add_metadata(m.name, m.metadata)
         for a in scan.attachments:
             writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-        for m in scan.messages:
-            cid = channel_ids.get(m.channel_id)
+        for msg in scan.messages:
+            cid = channel_ids.get(msg.channel_id)
             if cid is not None:
-                writer.add_message(cid, m.log_time, m.data, m.publish_time, m.sequence)
+                writer.add_message(cid, msg.log_time, msg.data, msg.publish_time, msg.sequence)
         writer.add_metadata(F.META_RECOVERED, F.encode_json_record(report))
         writer.finish()
     os.replace(tmp, out)

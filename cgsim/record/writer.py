@@ -13,6 +13,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import foxglove
 import numpy as np
@@ -27,6 +28,9 @@ from cgsim.record.provenance import provenance
 from cgsim.record.scan_plane import fit_scan_plane, rotation_to_quat_wxyz
 from cgsim.tables import Checked, setting
 from cgsim.world.grid import OccupancyMap
+
+if TYPE_CHECKING:
+    from foxglove._foxglove_py import BaseChannel  # foxglove.BaseChannel at run time
 
 _LEVELS = {
     "debug": fm.LogLevel.Debug,
@@ -155,7 +159,7 @@ class McapRecorder:
         self._writer: foxglove.mcap.MCAPWriter | None = None
         self._closed = False
         self._grid_channels: dict[str, fc.GridChannel] = {}
-        self._scan_channel: fc.LaserScanChannel | None = None
+        self._scan_channel: BaseChannel | None = None  # protobuf bytes (cgsim.record.wire)
         self._points_channel: fc.PointCloudChannel | None = None
         self._last_state_ns: int | None = None
         self._last_flown_ns: int | None = None
@@ -185,13 +189,13 @@ class McapRecorder:
         )
         ctx = self._ctx
 
-        def protobuf(topic: str, message_type) -> foxglove.BaseChannel:
+        def protobuf(topic: str, message_type) -> BaseChannel:
             # high-rate channels take bytes packed by cgsim.record.wire (the SDK's own schema)
             return foxglove.Channel(
                 topic, schema=message_type.get_schema(), message_encoding="protobuf", context=ctx
             ).base
 
-        def json_channel(topic: str, name: str, schema: dict) -> foxglove.BaseChannel:
+        def json_channel(topic: str, name: str, schema: dict) -> BaseChannel:
             return foxglove.Channel(
                 topic, message_encoding="json", schema=_json_schema(name, schema), context=ctx
             ).base
@@ -242,6 +246,7 @@ class McapRecorder:
         period = self.config.flush_period_s
         now = time.monotonic()
         if t_ns - self._last_flush_ns >= period * 1e9 or now - self._last_flush_wall >= period:
+            assert self._writer is not None  # _time() raised otherwise
             self._writer.flush()
             self._last_flush_ns = t_ns
             self._last_flush_wall = now
@@ -326,7 +331,7 @@ class McapRecorder:
                 for i, n in enumerate(("x", "y", "z", "range"))
             ]
             x, y, z = origin_w.tolist()
-            msg = fm.PointCloud(
+            cloud = fm.PointCloud(
                 timestamp=_stamp(t_ns),
                 frame_id=F.WORLD_FRAME,
                 pose=fm.Pose(position=fm.Vector3(x=x, y=y, z=z), orientation=_IDENTITY),
@@ -334,7 +339,7 @@ class McapRecorder:
                 fields=fields,
                 data=data.tobytes(),
             )
-            self._points_channel.log(msg, log_time=t_ns)
+            self._points_channel.log(cloud, log_time=t_ns)
         self._after_write(t_ns, 1)
 
     def log_grid(self, t_s, name, values, resolution_m, origin_xy) -> None:

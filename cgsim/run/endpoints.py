@@ -55,4 +55,3 @@ def check_endpoints(
                 f"or the map edge; the drone needs >= {need:.2f} m (radius {radius_m:.2f} m + "
                 f"margin {margin_m:.2f} m)"
             )
-

@@ -38,8 +38,11 @@ from cgsim.world.spec import World
 
 class Outcome(StrEnum):
     GOAL = "goal"
+    """Reached within the goal tolerance (at once when the start already is)."""
     COLLISION = "collision"
     TIMEOUT = "timeout"
+    UNREACHABLE = "unreachable"
+    """The true map has no path from start to goal for the drone's radius: not flown."""
 
 
 @dataclass
@@ -73,6 +76,10 @@ class EpisodeSeries:
     n_eff: list[float] = field(default_factory=list)
     m_acc_unobserved: list[float] = field(default_factory=list)
     m_acc_map: list[float] = field(default_factory=list)
+    replan_t_s: list[float] = field(default_factory=list)
+    """Times of the replans that weighed samples (a series of its own: the replan rate)."""
+    ess: list[float] = field(default_factory=list)
+    """Effective sample size 1 / sum w^2 of each of those replans' importance weights."""
 
     def add(self, t_s: float, *, dist_to_goal_m: float, explored_area_m2: float, n_eff: float,
             m_acc_unobserved: float, m_acc_map: float) -> None:
@@ -83,6 +90,11 @@ class EpisodeSeries:
         self.n_eff.append(n_eff)
         self.m_acc_unobserved.append(m_acc_unobserved)
         self.m_acc_map.append(m_acc_map)
+
+    def add_replan(self, t_s: float, ess: float) -> None:
+        """Append one replan's effective sample size."""
+        self.replan_t_s.append(t_s)
+        self.ess.append(ess)
 
 
 @dataclass
@@ -110,7 +122,16 @@ class EpisodeResult:
         return self.outcome is Outcome.GOAL
 
     def summary(self) -> dict[str, Any]:
-        """The one-line JSON summary (no per-step series)."""
+        """The one-line JSON summary (no per-step series); every value is finite or None.
+
+        ``shortest_path_m`` is None when the goal is unreachable, and ``shortest_path_reason``
+        then says why ("unreachable"; None otherwise). ``min_clearance_m`` is the least distance
+        from the flown path to an obstacle or the map edge (the simulator walls the map in),
+        counting the start. A start within the goal tolerance of the goal succeeds at once with
+        path 0, shortest path 0 and SPL 1.0 (nothing to fly, nothing wasted). The m_acc values
+        are None when no scan was taken (an episode that ended before flying).
+        """
+        reachable = math.isfinite(self.shortest_path_m)
         return {
             "world": self.world,
             "planner": self.planner,
@@ -120,11 +141,15 @@ class EpisodeResult:
             "path_length_m": round(self.path_length_m, 4),
             "flight_time_s": round(self.flight_time_s, 4),
             "explored_area_m2": round(self.explored_area_m2, 3),
-            "min_clearance_m": round(self.min_clearance_m, 4),
+            "min_clearance_m": _finite(self.min_clearance_m, 4),
             "final_dist_to_goal_m": round(self.final_dist_to_goal_m, 4),
-            "shortest_path_m": round(self.shortest_path_m, 4),
+            "shortest_path_m": round(self.shortest_path_m, 4) if reachable else None,
+            "shortest_path_reason": None if reachable else Outcome.UNREACHABLE.value,
             "spl": round(self.spl, 4),
             "n_replans": self.n_replans,
+            "ess_median": (
+                round(float(np.median(self.series.ess)), 3) if self.series.ess else None
+            ),
             "wall_time_s": round(self.wall_time_s, 3),
             "real_time_factor": round(self.flight_time_s / max(self.wall_time_s, 1e-9), 2),
             "m_acc_unobserved": _last(self.series.m_acc_unobserved),
@@ -145,12 +170,15 @@ def run_episode(
 ) -> EpisodeResult:
     """Fly ``world`` from its start until the goal, a collision or the time limit.
 
+    An episode whose start is already within the goal tolerance ends at once as GOAL, one whose
+    goal the true map does not connect to the start (for ``reference_clearance_m``) at once as
+    UNREACHABLE; neither steps the physics nor asks the guidance.
     ``recorder`` gets the flight as it is flown (``TeeRecorder`` for several; None keeps nothing);
     ``planner_name`` and ``meta`` go into its metadata and the result.
     """
     episode = _Episode(world, guidance, config or EpisodeConfig(), recorder or NullRecorder())
     episode.start(planner_name, meta or {})
-    outcome = episode.fly()
+    outcome = episode.settled if episode.settled is not None else episode.fly()
     return episode.finish(outcome, planner_name)
 
 
@@ -199,11 +227,19 @@ class _Episode:
         self.context = ContextMap.like(world.map)
         if cfg.initial_context_fraction > 0:
             reveal_initial_context(self.context, world.map, cfg.initial_context_fraction, self.rng)
-        # distance from each cell centre to the nearest obstacle's surface (half a cell nearer
-        # than the obstacle cell's centre)
-        res = world.map.resolution_m
-        self.clearance = obstacle_distance_m(world.map.occupied, res) - 0.5 * res
+        self.clearance = _clearance_field_m(world)
         self.d0 = float(np.linalg.norm(world.start_w - world.goal_w))
+        at_goal = self.d0 <= cfg.goal_tolerance_m
+        self.shortest_m = 0.0 if at_goal else shortest_path_length_m(
+            world.map, world.start_xy, world.goal_xy, cfg.reference_clearance_m
+        )
+        """Shortest reference path on the true map (0 at the goal; inf: unreachable)."""
+        self.settled: Outcome | None = None
+        """The outcome known before flying (start at the goal, goal unreachable), else None."""
+        if at_goal:
+            self.settled = Outcome.GOAL
+        elif not math.isfinite(self.shortest_m):
+            self.settled = Outcome.UNREACHABLE
         self.ticks = _Ticks.of(cfg, self.sensor_cfg.rate_hz, guidance.replan_period_s,
                                world.time_limit_s)
         self.observation: Observation | None = None
@@ -214,6 +250,7 @@ class _Episode:
         self.path_length_m = 0.0
         self.min_clearance_m = math.inf
         self.n_replans = 0
+        self._track_clearance(world.start_w)
 
     def start(self, planner_name: str, meta: dict[str, Any]) -> None:
         """Hand the recorder the flight's metadata and true map, and reset the guidance."""
@@ -225,7 +262,8 @@ class _Episode:
             w.map,
             w.obstacle_height_m,
         )
-        self.guidance.reset(w, self.rng)
+        if self.settled is None:
+            self.guidance.reset(w, self.rng)
 
     def fly(self) -> Outcome:
         """Step physics and control until the goal, a collision or the time limit; sense,
@@ -303,6 +341,9 @@ class _Episode:
         out = self.guidance.update(t, self.state, self.observation)
         self.n_replans += 1
         self.belief = out.belief_map
+        if out.ess is not None:
+            self.series.add_replan(t, out.ess)
+            self.recorder.log_metrics(t, {"ess": out.ess})
         plan = out.plan
         if plan is not None:
             self.recorder.log_plan(t, plan.mean_path_w, plan.samples_w, plan.weights,
@@ -316,6 +357,9 @@ class _Episode:
         """Keep the flown path and the clearance at the state-log rate."""
         pos_w = self.state.pos_w
         self.flown.append(pos_w.copy())
+        self._track_clearance(pos_w)
+
+    def _track_clearance(self, pos_w: np.ndarray) -> None:
         world_map = self.world.map
         cell = world_map.world_to_cell(pos_w[:2])
         if world_map.contains_cell(cell):
@@ -326,7 +370,7 @@ class _Episode:
         """The flight's result; the recorder gets the closing message and summary."""
         w, cfg = self.world, self.cfg
         flight_time = self.sim.time_s
-        shortest = shortest_path_length_m(w.map, w.start_xy, w.goal_xy, cfg.reference_clearance_m)
+        shortest = self.shortest_m
         result = EpisodeResult(
             world=w.name,
             planner=planner_name,
@@ -350,5 +394,24 @@ class _Episode:
         return result
 
 
+def _clearance_field_m(world: World) -> np.ndarray:
+    """(H, W) distance from each cell centre to the nearest obstacle's surface (half a cell
+    nearer than the obstacle cell's centre) or to the map edge, where the boundary walls stand."""
+    occ = world.map.occupied
+    res = world.map.resolution_m
+    h, w = occ.shape
+    ix, iy = np.arange(w), np.arange(h)
+    edge_x = np.minimum(ix + 0.5, w - ix - 0.5) * res
+    edge_y = np.minimum(iy + 0.5, h - iy - 0.5) * res
+    edge = np.minimum(edge_y[:, None], edge_x[None, :])
+    obstacle = obstacle_distance_m(occ, res) - 0.5 * res
+    return np.minimum(obstacle, edge).astype(np.float32)
+
+
 def _last(values: list[float]) -> float | None:
-    return round(values[-1], 4) if values else None
+    return _finite(values[-1], 4) if values else None
+
+
+def _finite(value: float, digits: int) -> float | None:
+    """``value`` rounded, or None when it is NaN or infinite (the summary is strict JSON)."""
+    return round(value, digits) if math.isfinite(value) else None

@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from cgsim.errors import ConfigError
-from cgsim.paths import LOGS_DIR
+from cgsim.paths import logs_dir
+from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
 from cgsim.run.episode import EpisodeConfig, EpisodeResult, run_episode
 from cgsim.run.recorder import TeeRecorder
 from cgsim.world.build import build_world
@@ -122,16 +123,30 @@ def make_guidance(request: FlightRequest, world: World):
     return ItbrGuidance(config), config.name, config.to_dict()
 
 
+def drone_radius_m(request: FlightRequest) -> float:
+    """The radius the start and goal are checked for: the planner preset's
+    ``safety.drone_radius_m``, or the Crazyflie's bounding radius for a scripted flight."""
+    if request.waypoints is not None:
+        return DRONE_RADIUS_M
+    from cgsim.planning import load_planner_config
+
+    return load_planner_config(request.planner or "cn").safety.drone_radius_m
+
+
 def default_log_path(world: str, planner: str, seed: int) -> Path:
     """logs/<time>_<world>_<planner>_<seed>.mcap"""
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     safe = re.sub(r"[^A-Za-z0-9_.-]+", "-", Path(world).stem)
-    return LOGS_DIR / f"{stamp}_{safe}_{planner}_{seed}.mcap"
+    return logs_dir() / f"{stamp}_{safe}_{planner}_{seed}.mcap"
 
 
 def fly(request: FlightRequest) -> tuple[EpisodeResult, Path | None]:
-    """Fly one episode as requested; returns the result and the log path (None if not logged)."""
+    """Fly one episode as requested; returns the result and the log path (None if not logged).
+
+    Raises WorldError before any physics if the start or goal has too little room
+    (``cgsim.run.endpoints``)."""
     world = resolve_world(request)
+    check_endpoints(world, drone_radius_m(request))
     guidance, planner_name, planner_values = make_guidance(request, world)
     recorders: list[Any] = list(request.extra_recorders)
     log_path: Path | None = None

@@ -11,7 +11,10 @@ from cgsim.world.grid import OccupancyMap
 
 
 def shortest_path_length_m(
-    world_map: OccupancyMap, start_xy: np.ndarray, goal_xy: np.ndarray, clearance_m: float = 0.0
+    world_map: OccupancyMap,
+    start_xy: np.ndarray | tuple[float, float],
+    goal_xy: np.ndarray | tuple[float, float],
+    clearance_m: float = 0.0,
 ) -> float:
     """Length of the shortest 8-connected path on the map keeping ``clearance_m`` from obstacles.
 
@@ -71,10 +74,15 @@ def _string_pull(cells_yx: np.ndarray, free: np.ndarray) -> np.ndarray:
 
 
 def spl(success: bool, shortest_m: float, flown_m: float) -> float:
-    """Success weighted by path length: S * l / max(l, p)."""
+    """Success weighted by path length: S * l / max(l, p).
+
+    A success with nothing to fly and nothing flown (l = p = 0: the start is at the goal) is
+    1.0; an unreachable goal (l infinite) is 0.0.
+    """
     if not success or not np.isfinite(shortest_m):
         return 0.0
-    return float(shortest_m / max(shortest_m, flown_m, 1e-9))
+    longest = max(shortest_m, flown_m)
+    return float(shortest_m / longest) if longest > 0 else 1.0
 
 
 def navigation_efficiency(d0_m: float, d_m: float, explored_m2: float) -> float:

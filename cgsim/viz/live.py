@@ -13,6 +13,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
+import viser
 from viser import uplot
 
 from cgsim.record.flight_log import PlanFrame, ScanFrame
@@ -45,7 +46,7 @@ class LiveViewer:
         self.status = gui.add_markdown("")
         self.text = gui.add_markdown("")
         self._plots_folder = gui.add_folder("metrics")
-        self._plots: dict[str, object] = {}
+        self._plots: dict[str, viser.GuiUplotHandle] = {}
         self._series: dict[str, list[tuple[float, float]]] = defaultdict(list)
         self._lines: list[str] = []
         self._flown: list[np.ndarray] = []

@@ -108,7 +108,8 @@ class ReplayViewer:
     def toggle_play(self) -> None:
         self._playing = not self._playing
         if self._playing and self.slider.value >= self.t1:
-            self.slider.value = self.t0
+            # viser's value setter is not seen by mypy through the generic handle base
+            self.slider.value = self.t0  # type: ignore[misc]
         self.play_button.label = "Pause" if self._playing else "Play"
 
     def _play_loop(self) -> None:
@@ -120,7 +121,8 @@ class ReplayViewer:
             if t >= self.t1:  # the end: stop before drawing the last frame
                 self._playing = False
                 self.play_button.label = "Play"
-            self.slider.value = t  # fires the slider callback, which draws
+            # fires the slider callback, which draws (ignore: viser setter unseen by mypy)
+            self.slider.value = t  # type: ignore[misc]
 
     # --- drawing ---------------------------------------------------------------------------
     @property

@@ -12,12 +12,19 @@ from collections.abc import Callable
 import numpy as np
 
 from cgsim.record.flight_log import FlightLog, PlanFrame, ScanFrame, index_at
-from cgsim.viz.primitives import Box, Frame, Image, Lines, Mesh, Points, Primitive, Sphere
+from cgsim.viz.primitives import Box, Frame, Image, Lines, Mesh, Points, Primitive, Rgb, Sphere
 from cgsim.world.extrude import OBSTACLE_RGBA, BoxSet, extrude_boxes
 from cgsim.world.grid import OccupancyMap
 from cgsim.world.spec import World
 
-OBSTACLE_RGB = tuple(int(round(255 * float(c))) for c in OBSTACLE_RGBA.split()[:3])
+
+def _rgb255(rgba: str) -> Rgb:
+    """An MJCF ``"r g b a"`` colour (0..1) as RGB uint8."""
+    r, g, b = (int(round(255 * float(c))) for c in rgba.split()[:3])
+    return r, g, b
+
+
+OBSTACLE_RGB = _rgb255(OBSTACLE_RGBA)
 FLOOR_RGB = (209, 209, 204)
 START_RGB = (51, 204, 51)
 GOAL_RGB = (230, 51, 51)
@@ -167,8 +174,9 @@ def plan_primitives(plan: PlanFrame, prefix: str = "/plan") -> list[Primitive]:
     samples = plan.samples_w
     if samples.size and samples.shape[1] >= 2:
         segs = np.concatenate([path_segments(s) for s in samples])  # (L*(H-1), 2, 3)
-        rgb = np.repeat(weight_rgb(plan.sample_weights), samples.shape[1] - 1, axis=0)
-        prims.append(Lines(f"{prefix}/samples", segs, np.repeat(rgb[:, None], 2, axis=1), 0.008))
+        seg_rgb = np.repeat(weight_rgb(plan.sample_weights), samples.shape[1] - 1, axis=0)
+        seg_colors = np.repeat(seg_rgb[:, None], 2, axis=1)
+        prims.append(Lines(f"{prefix}/samples", segs, seg_colors, 0.008))
     for name, path, rgb, thick in (
         ("mean", plan.mean_path_w, MEAN_RGB, 0.03),
         ("executed", plan.executed_w, EXECUTED_RGB, 0.025),

@@ -17,7 +17,7 @@ import numpy as np
 import viser
 
 from cgsim.errors import ConfigError
-from cgsim.viz.primitives import Box, Frame, Image, Lines, Mesh, Points, Primitive, Sphere
+from cgsim.viz.primitives import Box, Frame, Image, Lines, Mesh, Points, Primitive, Rgb, Sphere
 
 
 @dataclass
@@ -34,8 +34,11 @@ class ViewerConfig:
             raise ConfigError(f"viewer: port must be in 0..65535, got {self.port}")
 
 
-def _rgb(c) -> tuple[int, int, int] | np.ndarray:
-    return tuple(int(v) for v in c) if isinstance(c, tuple) else np.asarray(c, dtype=np.uint8)
+def _rgb(c: Rgb | np.ndarray) -> Rgb | np.ndarray:
+    if isinstance(c, tuple):
+        r, g, b = c
+        return int(r), int(g), int(b)
+    return np.asarray(c, dtype=np.uint8)
 
 
 class SceneServer:
@@ -48,7 +51,7 @@ class SceneServer:
                 host=self.config.host, port=self.config.port, verbose=False
             )
         self.server.scene.set_up_direction("+z")
-        self.handles: dict[str, object] = {}
+        self.handles: dict[str, viser.SceneNodeHandle] = {}
         self.lock = threading.Lock()
 
     @property

@@ -54,7 +54,7 @@ def generate(kind: str, seed: int, **params: object) -> OccupancyMap:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
         raise ConfigError(f"generator {kind!r}: seed must be an integer, got {seed!r}")
     fn, cls = _GENERATORS[kind]
-    p = from_table(cls, params, where=f"generator {kind!r}")
+    p: Any = from_table(cls, params, where=f"generator {kind!r}")
     occ = fn(int(seed), p)
     return OccupancyMap(occ, p.resolution_m, (0.0, 0.0), name=f"{kind}(seed={seed})")
 

@@ -51,7 +51,7 @@ class OccupancyMap:
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W) = (rows north-south, columns west-east)."""
-        return self.occupied.shape  # type: ignore[return-value]
+        return self.occupied.shape
 
     @property
     def width_m(self) -> float:

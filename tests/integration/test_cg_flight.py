@@ -55,7 +55,9 @@ def test_cg_flight_logs_predictions_and_map_accuracy():
     summary = result.summary()
     assert summary["m_acc_unobserved"] == round(s.m_acc_unobserved[-1], 4)
     assert summary["m_acc_map"] == round(s.m_acc_map[-1], 4)
-    assert {"m_acc_unobserved", "m_acc_map", "n_eff"} <= set(rec.metrics[-1])
+    scans = [m for m in rec.metrics if "n_eff" in m]  # the replans log {"ess": ...} apart
+    assert {"m_acc_unobserved", "m_acc_map", "n_eff"} <= set(scans[-1])
+    assert [m["ess"] for m in rec.metrics if "ess" in m] == s.ess
 
     provider = guidance.provider
     predicted = [(t, g) for t, name, g in rec.grids if name == "predicted"]

@@ -102,7 +102,7 @@ def test_metadata_reproduces_the_run(flight):
 
 
 def test_fly_cli_default_log_path_and_no_log(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("cgsim.run.flight.LOGS_DIR", tmp_path / "logs")
+    monkeypatch.setenv("CGSIM_LOGS", str(tmp_path / "logs"))
     assert cli_main(["fly", "dead_end", "--planner", "oracle", "--seed", "2", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     logs = list((tmp_path / "logs").iterdir())

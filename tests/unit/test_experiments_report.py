@@ -142,3 +142,18 @@ def test_decimate_path():
     out = decimate_path(path, max_points=100)
     assert len(out) <= 101 and out[0] == [0.0, 0.0] and out[-1] == [1000.0, 0.0]
     assert decimate_path(np.zeros((0, 3))) == []
+
+
+def test_unreachable_episodes_are_counted_apart():
+    rows = [synthetic_row("cn", seed, "goal") for seed in range(3)]
+    for seed in (3, 4):
+        row = synthetic_row("cn", seed, "unreachable")
+        row["series"] = {k: [] for k in row["series"]}  # not flown: no scan
+        row["summary"] = {"path_length_m": 0.0, "spl": 0.0, "shortest_path_m": None,
+                          "shortest_path_reason": "unreachable"}
+        rows.append(row)
+    (cn,) = aggregate(rows)
+    assert (cn.n, cn.n_unreachable, cn.n_errors) == (3, 2, 0)
+    assert cn.success.value == 1.0 and cn.spl.value == pytest.approx(0.9)
+    assert cn.to_dict()["n_unreachable"] == 2
+    assert "| cn | 3 (+2 unreachable) |" in render_tables([cn])

@@ -41,3 +41,22 @@ def test_latest_row_wins_and_corrupt_middle_raises(tmp_path):
     with pytest.raises(ConfigError, match="line 2"):
         read_rows(path)
     assert read_rows(tmp_path / "missing.jsonl") == []
+
+
+def test_rows_are_strict_json(tmp_path):
+    import math
+
+    import numpy as np
+
+    path = tmp_path / "r.jsonl"
+    with ResultsWriter(path) as w:
+        w.append({"key": "a", "summary": {"shortest_path_m": math.inf, "spl": np.float32(0.5)},
+                  "series": {"n_eff": [1.0, math.nan]}})
+
+    def refuse(name):
+        raise ValueError(name)
+
+    (line,) = path.read_text().splitlines()
+    row = json.loads(line, parse_constant=refuse)
+    assert row["summary"] == {"shortest_path_m": None, "spl": 0.5}
+    assert row["series"]["n_eff"] == [1.0, None]

@@ -19,7 +19,8 @@ def test_spl_is_success_weighted_by_shortest_over_flown_length() -> None:
     assert spl(True, 10.0, 9.9) == 1.0  # flown a hair shorter (grid reference): capped at 1
     assert spl(False, 10.0, 10.0) == 0.0  # a failure scores 0 whatever it flew
     assert spl(True, math.inf, 10.0) == 0.0  # unreachable goal: no reference, no credit
-    assert spl(True, 0.0, 0.0) == 0.0  # degenerate: start on the goal
+    assert spl(True, 0.0, 0.0) == 1.0  # start on the goal: nothing to fly, nothing wasted
+    assert spl(True, 0.0, 1.0) == 0.0  # ... but a detour from it scores 0
 
 
 def test_navigation_efficiency_is_progress_per_explored_area() -> None:

@@ -30,8 +30,9 @@ counts as blocked (unknown space is not flown into), and a grey, anti-aliased ed
 def read_grey(path: Path) -> np.ndarray:
     """(rows, cols) uint8 grey levels of an image file, top row first."""
     try:
-        with Image.open(path) as img:
-            img.load()
+        with Image.open(path) as opened:
+            opened.load()
+            img: Image.Image = opened
             if img.mode in ("I", "I;16", "I;16B", "F"):
                 arr = np.asarray(img, dtype=np.float64)
                 top = arr.max() if arr.max() > 255 else 255.0

@@ -132,9 +132,9 @@ class _Divider:
     def _clear(self, a: int | slice, b: int | slice, c: int | slice) -> None:
         """Clear a door: (lo, hi, cols) in a vertical wall or (rows, lo, hi) in a horizontal one."""
         if isinstance(c, slice):
-            self.occ[a:b, c] = False  # type: ignore[misc]
+            self.occ[a:b, c] = False
         else:
-            self.occ[a, b:c] = False  # type: ignore[misc]
+            self.occ[a, b:c] = False
 
     def _doors(self, store: list, at: int, lo: int, hi: int, cut) -> None:
         """Cut one door (two with ``extra_door_prob``) along the wall span [lo, hi)."""
