@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
+
+from cgsim.run.metrics import grid_graph
 
 EIGHT_CONNECTED_EXCESS = 1.0824
 
@@ -37,22 +38,6 @@ def clearance_field_m(occupied: np.ndarray, resolution_m: float) -> np.ndarray:
     return (dist_cells - 0.5) * resolution_m
 
 
-def _graph(free: np.ndarray):
-    h, w = free.shape
-    index = np.arange(h * w).reshape(h, w)
-    rows, cols, costs = [], [], []
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        src = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
-        dst = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
-        ok = free[src] & free[dst]
-        rows.append(index[src][ok])
-        cols.append(index[dst][ok])
-        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
-    return coo_matrix(
-        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    ).tocsr()
-
-
 def find_cases(
     occupied: np.ndarray,
     resolution_m: float,
@@ -71,7 +56,7 @@ def find_cases(
     free = clear >= clearance_m
     if free.sum() < 2:
         return []
-    graph = _graph(free)
+    graph = grid_graph(free)
     w = free.shape[1]
     free_cells = np.flatnonzero(free)
     fy, fx = np.divmod(free_cells, w)
@@ -124,7 +109,7 @@ def case_path_m(
         if not (0 <= ix < w and 0 <= iy < h and free[iy, ix]):
             return float("inf")
         ends.append(iy * w + ix)
-    dist = dijkstra(_graph(free), directed=False, indices=ends[0])[ends[1]]
+    dist = dijkstra(grid_graph(free), directed=False, indices=ends[0])[ends[1]]
     return float(dist) * resolution_m
 
 

@@ -10,6 +10,25 @@ from cgsim.planning.fields import obstacle_distance_m
 from cgsim.world.grid import OccupancyMap
 
 
+def grid_graph(free: np.ndarray):
+    """Sparse 8-connected graph of the free cells of a (H, W) mask; node = iy * W + ix, edge cost
+    in cells (1 or sqrt 2)."""
+    h, w = free.shape
+    index = np.arange(h * w).reshape(h, w)
+    rows, cols, costs = [], [], []
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        # cells (y, x) and their neighbours (y + dy, x + dx), both on the map
+        src = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
+        dst = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
+        ok = free[src] & free[dst]
+        rows.append(index[src][ok])
+        cols.append(index[dst][ok])
+        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
+    return coo_matrix(
+        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+    ).tocsr()
+
+
 def shortest_path_length_m(
     world_map: OccupancyMap,
     start_xy: np.ndarray | tuple[float, float],
@@ -27,18 +46,7 @@ def shortest_path_length_m(
     free[start] = free[goal] = True
     h, w = free.shape
     index = np.arange(h * w).reshape(h, w)
-    rows, cols, costs = [], [], []
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        # cells (y, x) and their neighbours (y + dy, x + dx), both on the map
-        src = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
-        dst = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
-        ok = free[src] & free[dst]
-        rows.append(index[src][ok])
-        cols.append(index[dst][ok])
-        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
-    graph = coo_matrix(
-        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    ).tocsr()
+    graph = grid_graph(free)
     _, pred = dijkstra(graph, directed=False, indices=index[start], return_predecessors=True)
     if pred[index[goal]] < 0 and index[goal] != index[start]:
         return float("inf")

@@ -163,7 +163,7 @@ def test_cg_preset_plans_with_the_diffusion_predictor(world):
     pred = guidance.provider.last_prediction
     assert guidance.provider.n_predictions == 1
     assert int(pred.predicted.sum()) == 64 * 64  # one window, as configured
-    assert 0.0 < pred.compute_s < 5.0  # measured 0.17-1.0 s (free vs loaded core)
+    assert pred.compute_s > 0.0  # how long it takes is `cgsim bench cg`, not a test
     plan = guidance.last_plan
     assert plan is not None and np.isfinite(plan.executed_w).all()
     unknown = pred.predicted & ~obs.context.known
