@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from cgsim import __version__
@@ -23,6 +24,7 @@ COMMAND_MODULES = (
     "predictor",
     "sweep",
     "report",
+    "check",
     "bench",
 )
 
@@ -45,9 +47,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_NEGATIVE_VALUE = re.compile(r"-\.?\d")
+"""A token that starts like a negative number ("-3,1.5", "-.5"): no cgsim option does."""
+
+
+def attach_negative_values(argv: list[str]) -> list[str]:
+    """``--start -3,1.5`` -> ``--start=-3,1.5``: argparse takes a token that starts with "-"
+    for an option unless it is a plain number, so a negative coordinate pair would need "="."""
+    out: list[str] = []
+    for token in argv:
+        prev = out[-1] if out else ""
+        if (
+            _NEGATIVE_VALUE.match(token)
+            and prev.startswith("--")
+            and "=" not in prev
+            and prev != "--"
+        ):
+            out[-1] = f"{prev}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

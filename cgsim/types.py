@@ -218,6 +218,9 @@ class GuidanceOutput:
     belief_map: np.ndarray | None = None  # (H, W) bool, [iy, ix]
     """The cells the guidance takes as blocked (for M_Acc), or None: the context's obstacles,
     unknown cells free. Cells observed after the update count as the context says."""
+    warnings: tuple[str, ...] = ()
+    """Things the guidance did that a person reading the log should know (e.g. the progress
+    watchdog firing and what it does instead); logged as warnings and counted in the summary."""
 
 
 NO_OUTPUT = GuidanceOutput()

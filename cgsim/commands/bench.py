@@ -18,6 +18,7 @@ TARGETS = {
     "log": "cgsim.benchmarks.log",
     "sweep": "cgsim.benchmarks.sweep",
     "cg": "cgsim.benchmarks.cg",
+    "suite": "cgsim.benchmarks.suite",
 }
 
 

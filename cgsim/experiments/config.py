@@ -32,6 +32,7 @@ STUDY_KEYS = {
     "logs",
     "worlds",
     "time_limit_s",
+    "check",  # the tolerances of `cgsim check` (read by cgsim.experiments.check_config)
 }
 GLOB_CHARS = "*?["
 

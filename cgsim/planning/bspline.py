@@ -21,10 +21,38 @@ from cgsim.types import GridFrame
 
 _DEGREE = 3
 _SAMPLES_PER_SPAN = 3
-_CONVERGED_M = 1e-5
-"""A first step shorter than this means the initial control points are already optimal."""
+_CONVERGED_M = 1e-3
+"""The descent stops once no control point moves this far in a step (at k = 0: the initial
+control points are already optimal). A millimetre is a hundredth of a map cell; iterating on to
+1e-5 m cost a third of the smoothing time for no visible change."""
 _FIXED_TAIL_M = 1.0
 """Length of polyline kept after the optimised part so the spline ends on the path."""
+
+
+@dataclass(frozen=True)
+class GoalClearance:
+    """The goal and its clearance: the one place a path must end, however near a wall it is.
+
+    Every clearance target (the B-spline's ``clearance_m``, the reward's ``safe_distance_m``)
+    is capped at ``clearance_m + |p - goal|`` for a point p: at the goal it asks no more than the
+    goal has, and the cap grows 1 m per metre away from it. Without the cap a goal 0.3 m from a
+    wall, with targets of 0.45-0.5 m, is an equilibrium the drone hovers short of, outside the
+    goal tolerance.
+    """
+
+    xy: np.ndarray  # (2,) world, m
+    clearance_m: float
+    """Distance from the goal to the nearest obstacle (as the planning map's distance field)."""
+
+    @classmethod
+    def at(cls, xy: np.ndarray, distance_m: np.ndarray, frame: GridFrame) -> GoalClearance:
+        xy = np.asarray(xy, dtype=float)
+        return cls(xy, float(frame.lookup(distance_m, xy, 0.0)))
+
+    def cap(self, target_m: float, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``target_m`` capped at the goal's clearance plus the distance to the goal."""
+        gx, gy = float(self.xy[0]), float(self.xy[1])
+        return np.minimum(target_m, self.clearance_m + np.hypot(x - gx, y - gy))
 
 
 @dataclass
@@ -71,13 +99,18 @@ def smooth_path(
     frame: GridFrame,
     cfg: BsplineConfig,
     out_spacing_m: float = 0.05,
+    goal: GoalClearance | None = None,
 ) -> SmoothPath:
     """Optimise a B-spline along ``path_xy``; vertices from ``reachable`` on are the straight link.
 
     ``distance_m`` is the planning map's obstacle distance field (metres, same frame). The link
-    part gets no clearance term: it crosses obstacles by construction.
+    part gets no clearance term: it crosses obstacles by construction. Near the goal (the path's
+    end unless ``goal`` says otherwise) the clearance target relaxes to what the goal has (see
+    :class:`GoalClearance`).
     """
     path_xy = np.asarray(path_xy, dtype=float)
+    if goal is None:
+        goal = GoalClearance.at(path_xy[-1], distance_m, frame)
     seg = np.linalg.norm(np.diff(path_xy, axis=0), axis=1)
     s_vertices = np.concatenate([[0.0], np.cumsum(seg)])
     cut_m = cfg.optimise_length_m + _FIXED_TAIL_M
@@ -86,15 +119,21 @@ def smooth_path(
         # (densified) and is re-smoothed as the drone comes nearer. This keeps the cost per
         # replan independent of the distance to the goal.
         return _smooth_prefix(path_xy, s_vertices, reachable, cut_m, distance_m, frame, cfg,
-                              out_spacing_m)
+                              out_spacing_m, goal)
     s_link = s_vertices[max(0, reachable - 1)] if reachable < len(path_xy) else np.inf
     ctrl0, s_ctrl = resample_polyline(path_xy, cfg.control_spacing_m)
-    if len(ctrl0) < _DEGREE + 1:  # short path: enough collinear control points for a cubic
+    short = len(ctrl0) < _DEGREE + 1
+    if short:  # shorter than two control spacings: collinear control points for a cubic
         ctrl0, s_ctrl = resample_polyline(path_xy, max(seg.sum(), 1e-6) / _DEGREE)
     n = len(ctrl0)
     total = s_ctrl[-1]
     free = (s_ctrl > 0) & (s_ctrl < min(total, cfg.optimise_length_m)) & (s_ctrl < s_link)
     free[0] = free[-1] = False
+    if short:
+        # Nothing to smooth on a straight span this short; moving its two inner control points
+        # (clearance pushes at a goal near a wall) bends it into a hook at the start, and the
+        # curvature speed limit then holds the drone near standstill replan after replan.
+        free[:] = False
     n_samples = max(2, _SAMPLES_PER_SPAN * n)
     basis = _basis(n, n_samples)
     ctrl = ctrl0.copy()
@@ -102,7 +141,7 @@ def smooth_path(
         # curve samples of the linked part carry no clearance term
         s_samples = basis @ s_ctrl
         clear_mask = (s_samples < s_link).astype(float)
-        ctrl = _optimise(ctrl0, free, basis, clear_mask, distance_m, frame, cfg)
+        ctrl = _optimise(ctrl0, free, basis, clear_mask, distance_m, frame, cfg, goal)
     n_out = max(2, int(np.ceil(total / out_spacing_m)) + 1)
     dense_basis = _basis(n, n_out)
     curve = dense_basis @ ctrl
@@ -120,6 +159,7 @@ def _smooth_prefix(
     frame: GridFrame,
     cfg: BsplineConfig,
     out_spacing_m: float,
+    goal: GoalClearance,
 ) -> SmoothPath:
     """Smooth the first ``cut_m`` of the path; append the rest as a dense polyline."""
     k = int(np.searchsorted(s_vertices, cut_m))  # first vertex beyond the cut
@@ -128,7 +168,7 @@ def _smooth_prefix(
     )
     head = np.vstack([path_xy[:k], cut_point])
     head_reachable = min(reachable, k) if reachable < k else len(head)
-    smooth_head = smooth_path(head, head_reachable, distance_m, frame, cfg, out_spacing_m)
+    smooth_head = smooth_path(head, head_reachable, distance_m, frame, cfg, out_spacing_m, goal)
     tail = np.vstack([cut_point, path_xy[k:]])
     tail_dense, s_tail = resample_polyline(tail, out_spacing_m)
     s_link = s_vertices[max(0, reachable - 1)] if reachable < len(path_xy) else np.inf
@@ -148,6 +188,7 @@ def _optimise(
     distance_m: np.ndarray,
     frame: GridFrame,
     cfg: BsplineConfig,
+    goal: GoalClearance,
 ) -> np.ndarray:
     """Nesterov-accelerated gradient descent on the free control points (fixed iteration count).
 
@@ -205,7 +246,8 @@ def _optimise(
         sx1 = f11 - f01
         bottom = f00 + sx0 * fx
         rise = f01 + sx1 * fx - bottom
-        viol = clearance_m - (bottom + rise * fy)  # hinge on clearance at curve samples
+        target = goal.cap(clearance_m, pts[:, 0], pts[:, 1])
+        viol = target - (bottom + rise * fy)  # hinge on clearance at curve samples
         np.maximum(viol, 0.0, out=viol)
         viol *= inv
         slope = np.empty((len(pts), 2))

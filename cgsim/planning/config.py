@@ -139,6 +139,10 @@ class RrtConfig(_Table):
     """Cells with occupancy probability >= this are obstacles for RRT*."""
     reuse_valid_path: bool = True
     """Skip RRT* when the previous exact path is still free on the new map (warm start)."""
+    grid_search: bool = True
+    """When RRT* reaches no goal within ``iterations``, search the same valid cells for a
+    shortest grid path (complete: narrow passages the sampling budget misses are found) before
+    falling back to the straight link."""
     k_nearest: bool = False
     """Rewire each new node over its k nearest tree nodes (OMPL's default) instead of the
     shrinking r-disc ball (Karaman and Frazzoli's RRT*): with the ball 1000 iterations cost
@@ -180,6 +184,34 @@ class SafetyConfig(_Table):
 
 
 @dataclass(frozen=True)
+class WatchdogConfig(_Table):
+    """The progress watchdog (``cgsim.planning.watchdog``): what counts as a stall and what the
+    recoveries do."""
+
+    prefix = "watchdog"
+
+    enabled: bool = True
+    stall_s: float = setting(4.0, gt=0)
+    """The watchdog fires after the drone has stayed this long within ``stall_radius_m`` of one
+    point away from the goal."""
+    stall_radius_m: float = setting(0.25, gt=0)
+    reset_distance_m: float = setting(1.0, gt=0)
+    """Moving this far from where it first fired counts as recovered (the next stall starts
+    again at the first recovery)."""
+    fresh_iterations_factor: float = setting(4.0, ge=1)
+    """The ``fresh`` recovery's RRT* budget, in multiples of ``rrt.iterations``."""
+    recovery_s: float = setting(8.0, gt=0)
+    """How long a ``relax`` or ``back_out`` recovery lasts at most."""
+    relaxed_margin_m: float = setting(0.02, ge=0)
+    """``relax``: obstacles inflated by the drone radius plus this margin (instead of
+    ``rrt.inflation_margin_m``); the B-spline and reward clearance targets become the drone
+    radius plus ``relaxed_clearance_m``."""
+    relaxed_clearance_m: float = setting(0.1, gt=0)
+    back_out_m: float = setting(1.5, gt=0)
+    """``back_out``: how far back along the flown path to fly."""
+
+
+@dataclass(frozen=True)
 class ItbrConfig:
     """A complete ITBR planner preset."""
 
@@ -196,6 +228,7 @@ class ItbrConfig:
     rrt: RrtConfig = field(default_factory=RrtConfig)
     bspline: BsplineConfig = field(default_factory=BsplineConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
     source: str = field(default="", compare=False)
     """The file this preset came from (for messages)."""
 
@@ -213,6 +246,18 @@ class ItbrConfig:
                 f"{where}: field 'reward.safe_distance_m' = {r.safe_distance_m!r}: must exceed "
                 f"safety.drone_radius_m = {self.safety.drone_radius_m!r}"
             )
+        inflation = self.safety.drone_radius_m + self.rrt.inflation_margin_m
+        for key, value in (
+            ("reward.safe_distance_m", r.safe_distance_m),
+            ("bspline.clearance_m", self.bspline.clearance_m),
+        ):
+            # RRT* keeps the drone centre `inflation` from obstacles; a clearance target below
+            # it would let the smoothing and the samples undo what RRT* kept free
+            if value < inflation:
+                raise ConfigError(
+                    f"{where}: field {key!r} = {value!r}: must be >= the RRT* inflation "
+                    f"safety.drone_radius_m + rrt.inflation_margin_m = {inflation:g}"
+                )
         if not self.provider:
             raise ConfigError(
                 f"{where}: field 'provider' = {self.provider!r}: must name a planning-map provider"

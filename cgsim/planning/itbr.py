@@ -15,6 +15,7 @@ stays at the world's.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -40,6 +41,7 @@ from cgsim.planning.sampler import (
     sigma_schedule,
 )
 from cgsim.planning.trajectory import PlanTrajectory
+from cgsim.planning.watchdog import Firing, ProgressWatchdog
 from cgsim.types import Beams2D, DroneState, GuidanceOutput, Setpoint
 from cgsim.world.spec import World
 
@@ -60,7 +62,11 @@ class ItbrPlan:
     executed_w: np.ndarray  # (H, 3) the executed (weighted-mean) trajectory
     rrt_found: bool
     rrt_method: str
-    """'direct', 'reused', 'rrt*', 'fallback' (goal not reached by the tree) or 'rest'."""
+    """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it),
+    'predicted_free' (no path on the belief map; found with predicted obstacles free),
+    'fallback' (goal not connected: the straight link) or 'rest'."""
+    recovery: str = ""
+    """The watchdog recovery in force ('fresh', 'relax', 'back_out'), '' normally."""
     safety: str = ""
     """'' if the executed plan passed the fcl check, else what replaced it: 'mean' or 'hold'
     (a braking stop)."""
@@ -81,6 +87,7 @@ class ItbrStats:
     stage_time_s: dict[str, float] = field(default_factory=dict)
     n_rrt_fallbacks: int = 0
     n_safety_fallbacks: int = 0
+    n_watchdog: int = 0
 
 
 class ItbrGuidance:
@@ -104,6 +111,15 @@ class ItbrGuidance:
         self._fields = FieldCache()
         self.last_beta = config.sampler.beta
         """The inverse temperature of the latest ``sample_and_weight``."""
+        wd = config.watchdog
+        self._watchdog = ProgressWatchdog(wd.stall_s, wd.stall_radius_m, wd.reset_distance_m)
+        self._recovery: _Recovery | None = None
+        self._trail: list[np.ndarray] = []
+        """Drone positions at every update (for backing out along the flown path)."""
+        self._warnings: list[str] = []
+        relaxed = config.safety.drone_radius_m + wd.relaxed_clearance_m
+        self._relaxed_reward = dataclasses.replace(config.reward, safe_distance_m=relaxed)
+        self._relaxed_bspline = dataclasses.replace(config.bspline, clearance_m=relaxed)
 
     # --- Guidance ---------------------------------------------------------------------------
     def reset(self, world: World, rng: np.random.Generator) -> None:
@@ -119,6 +135,10 @@ class ItbrGuidance:
         self.last_plan = None
         self._reported_prediction = None
         self.stats = ItbrStats()
+        self._watchdog.reset()
+        self._recovery = None
+        self._trail = []
+        self._warnings = []
 
     def setpoint(self, t_s: float) -> Setpoint:
         if self._traj is None:
@@ -137,10 +157,16 @@ class ItbrGuidance:
             observation = Observation(empty, Beams2D.empty(state.pos_w[:2]))
         start_xy, start_vel_xy = self._start(t_s, state)
         goal_xy = np.asarray(world.goal_xy, dtype=float)
-        if np.linalg.norm(start_xy - goal_xy) < cfg.safety.rest_radius_m:
+        at_goal = bool(np.linalg.norm(start_xy - goal_xy) < cfg.safety.rest_radius_m)
+        self._watch(t_s, state, at_goal)
+        if at_goal:
             self._traj = PlanTrajectory.hold(t_s, world.goal_w)
             self._record(self._rest_plan(t_s, world), time.perf_counter() - t_begin)
             return self._output()
+        recovery = self._recovery_now(t_s, state)
+        if recovery is not None and recovery.target_xy is not None:
+            goal_xy = recovery.target_xy  # backing out
+        relaxed = recovery is not None and recovery.kind == "relax"
         timings: dict[str, float] = {}
         tick = time.perf_counter()
         pm = self.provider.planning_map(observation, world)
@@ -148,12 +174,16 @@ class ItbrGuidance:
         timings["map"] = time.perf_counter() - tick
 
         tick = time.perf_counter()
-        mean = self._mean_path(pm, evaluation, start_xy, goal_xy)
+        mean = self._mean_path(pm, evaluation, start_xy, goal_xy, recovery)
         timings["rrt"] = time.perf_counter() - tick
 
         tick = time.perf_counter()
         smooth = smooth_path(
-            mean.path_xy, mean.reachable, evaluation.distance_m, evaluation.frame, cfg.bspline
+            mean.path_xy,
+            mean.reachable,
+            evaluation.distance_m,
+            evaluation.frame,
+            self._relaxed_bspline if relaxed else cfg.bspline,
         )
         s_dense = np.concatenate(
             [[0.0], np.cumsum(np.linalg.norm(np.diff(smooth.curve_xy, axis=0), axis=1))]
@@ -172,7 +202,7 @@ class ItbrGuidance:
 
         tick = time.perf_counter()
         positions, actions, returns, weights, exec_xy = self.sample_and_weight(
-            start_xy, start_vel_xy, goal_xy, mean_xy, linked, evaluation
+            start_xy, start_vel_xy, goal_xy, mean_xy, linked, evaluation, relaxed
         )
         timings["sample"] = time.perf_counter() - tick
 
@@ -209,6 +239,7 @@ class ItbrGuidance:
             ess=effective_sample_size(weights),
             beta=self.last_beta,
             timings=timings,
+            recovery="" if recovery is None else recovery.kind,
         )
         self._record(plan, time.perf_counter() - t_begin)
         return self._output()
@@ -217,8 +248,9 @@ class ItbrGuidance:
         """The last plan, and a predicting provider's new prediction (if any) and belief."""
         plan = self.last_plan
         ess = None if plan is None or plan.rrt_method == "rest" else plan.ess
+        warnings, self._warnings = tuple(self._warnings), []
         if self._predicting is None:
-            return GuidanceOutput(plan=plan, ess=ess)
+            return GuidanceOutput(plan=plan, ess=ess, warnings=warnings)
         prob = self._predicting.predicted_occupancy()
         new = prob is not None and prob is not self._reported_prediction
         self._reported_prediction = prob
@@ -227,6 +259,7 @@ class ItbrGuidance:
             ess=ess,
             predicted_occupancy=prob if new else None,
             belief_map=self._predicting.belief_map(),
+            warnings=warnings,
         )
 
     # --- the ITBR core (also benchmarked on its own) ----------------------------------------
@@ -238,9 +271,11 @@ class ItbrGuidance:
         mean_xy: np.ndarray,
         linked: np.ndarray,
         evaluation: EvaluationMap,
+        relaxed: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Sample L sequences from Q_t, score them, weight them; returns
-        (positions (L, H, 2), actions (L, H, 2), J (L,), weights (L,), executed (H, 2))."""
+        (positions (L, H, 2), actions (L, H, 2), J (L,), weights (L,), executed (H, 2)).
+        ``relaxed``: the watchdog's relaxed clearance target in the reward."""
         cfg = self.config
         sc, lim = cfg.sampler, cfg.limits
         dist_goal = float(np.linalg.norm(start_xy - goal_xy))
@@ -265,7 +300,7 @@ class ItbrGuidance:
             goal_xy,
             linked,
             evaluation,
-            cfg.reward,
+            self._relaxed_reward if relaxed else cfg.reward,
             cfg.safety.drone_radius_m,
             lim.speed_max_m_s,
             sc.dt_s,
@@ -288,33 +323,120 @@ class ItbrGuidance:
         return pos[:2].copy(), np.asarray(state.vel_w, float)[:2].copy()
 
     def _mean_path(
-        self, pm: PlanningMap, evaluation: EvaluationMap, start_xy: np.ndarray, goal_xy: np.ndarray
+        self,
+        pm: PlanningMap,
+        evaluation: EvaluationMap,
+        start_xy: np.ndarray,
+        goal_xy: np.ndarray,
+        recovery: _Recovery | None = None,
     ) -> MeanPath:
+        """RRT* (or the direct line, the reused path, the grid search) on the belief map; when
+        the goal is not connected there and the map holds predicted (uncertain) obstacles, the
+        same search with them free (the paper's fallback: they earn the minimal reward in J)."""
         cfg = self.config
-        inflation = cfg.safety.drone_radius_m + cfg.rrt.inflation_margin_m
+        relaxed = recovery is not None and recovery.kind == "relax"
+        margin = cfg.watchdog.relaxed_margin_m if relaxed else cfg.rrt.inflation_margin_m
+        inflation = cfg.safety.drone_radius_m + margin
         occupied = pm.occupied(cfg.rrt.occupied_threshold)
         frame = evaluation.frame
-        base = self._fields.inflated(occupied, evaluation.distance_m, frame, inflation, goal_xy)
-        grid = GridPlanner(
-            occupied,
-            frame,
-            inflation,
-            start_xy,
-            goal_xy,
-            inflated=with_start_carved(base, frame, inflation, start_xy),
-        )
-        previous = self._prev_mean if cfg.rrt.reuse_valid_path else None
-        mean = grid.plan(
-            cfg.rrt.time_budget_s,
-            cfg.rrt.range_m,
-            cfg.rrt.goal_bias,
-            previous,
-            iterations=cfg.rrt.iterations,
-            seed=int(self._rng.integers(1, 2**31 - 1)),  # drawn every replan: reproducible
-            k_nearest=cfg.rrt.k_nearest,
-        )
+        iterations = cfg.rrt.iterations
+        if recovery is not None and recovery.kind == "fresh":
+            iterations = int(round(iterations * cfg.watchdog.fresh_iterations_factor))
+        seed = int(self._rng.integers(1, 2**31 - 1))  # drawn every replan: reproducible
+        if relaxed:
+            grid = GridPlanner(occupied, frame, inflation, start_xy, goal_xy)
+        else:
+            base = self._fields.inflated(occupied, evaluation.distance_m, frame, inflation, goal_xy)
+            grid = GridPlanner(
+                occupied,
+                frame,
+                inflation,
+                start_xy,
+                goal_xy,
+                inflated=with_start_carved(base, frame, inflation, start_xy),
+            )
+        reuse = cfg.rrt.reuse_valid_path and recovery is None
+        mean = self._solve(grid, self._prev_mean if reuse else None, iterations, seed)
+        if mean.method == "fallback":
+            certain = occupied & (pm.reliability >= 0.5)
+            if (certain != occupied).any():
+                free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
+                alternative = self._solve(free_grid, None, iterations, seed)
+                if alternative.found:
+                    mean = dataclasses.replace(alternative, method="predicted_free")
         self._prev_mean = mean
         return mean
+
+    def _solve(
+        self, grid: GridPlanner, previous: MeanPath | None, iterations: int, seed: int
+    ) -> MeanPath:
+        rrt = self.config.rrt
+        return grid.plan(
+            rrt.time_budget_s,
+            rrt.range_m,
+            rrt.goal_bias,
+            previous,
+            iterations=iterations,
+            seed=seed,
+            k_nearest=rrt.k_nearest,
+            grid_search=rrt.grid_search,
+        )
+
+    # --- the progress watchdog ------------------------------------------------------------------
+    def _watch(self, t_s: float, state: DroneState, at_goal: bool) -> None:
+        """Feed the watchdog the drone's position; on a firing, start its recovery and say so."""
+        pos = np.asarray(state.pos_w, float)[:2].copy()
+        self._trail.append(pos)
+        if not self.config.watchdog.enabled:
+            return
+        firing = self._watchdog.update(t_s, pos, at_goal)
+        if firing is None:
+            return
+        self._recovery = self._start_recovery(firing, pos)
+        self.stats.n_watchdog += 1
+        goal = np.asarray(self._world.goal_xy if self._world else pos, float)
+        self._warnings.append(
+            f"watchdog: no progress for {firing.stalled_s:.1f} s at ({pos[0]:.2f}, {pos[1]:.2f}), "
+            f"{np.linalg.norm(pos - goal):.2f} m from the goal (stall {firing.level}); "
+            f"{self._recovery.describe()}"
+        )
+
+    def _start_recovery(self, firing: Firing, pos_xy: np.ndarray) -> _Recovery:
+        wd, radius = self.config.watchdog, self.config.safety.drone_radius_m
+        self._prev_mean = None  # every recovery searches afresh
+        if firing.recovery == "fresh":
+            n = int(round(self.config.rrt.iterations * wd.fresh_iterations_factor))
+            return _Recovery("fresh", firing.t_s, firing.t_s, f"planning afresh ({n} RRT* "
+                             "iterations, previous path dropped, grid search behind it)")
+        until = firing.t_s + wd.recovery_s
+        if firing.recovery == "relax":
+            inflation = radius + wd.relaxed_margin_m
+            return _Recovery("relax", firing.t_s, until, f"relaxing clearance for "
+                             f"{wd.recovery_s:g} s (inflation {inflation:.2f} m, "
+                             f"clearance targets {radius + wd.relaxed_clearance_m:.2f} m)")
+        target = _back_along(self._trail, wd.back_out_m)
+        if np.linalg.norm(target - pos_xy) <= wd.stall_radius_m:
+            return _Recovery("relax", firing.t_s, until, "nothing flown to back out along; "
+                             + self._start_recovery(dataclasses.replace(firing, recovery="relax"),
+                                                    pos_xy).what)
+        return _Recovery("back_out", firing.t_s, until, f"backing out {wd.back_out_m:g} m along "
+                         f"the flown path to ({target[0]:.2f}, {target[1]:.2f})", target)
+
+    def _recovery_now(self, t_s: float, state: DroneState) -> _Recovery | None:
+        """The recovery in force at ``t_s`` (a 'fresh' one lasts one replan; a back-out ends
+        when its target is reached)."""
+        rec = self._recovery
+        if rec is None:
+            return None
+        done = t_s > rec.until_s
+        if rec.kind == "back_out" and rec.target_xy is not None:
+            done |= bool(np.linalg.norm(np.asarray(state.pos_w)[:2] - rec.target_xy) < 0.2)
+        if done:
+            self._recovery = None
+            if rec.kind != "fresh":
+                self._prev_mean = None  # resume with a fresh search
+            return None
+        return rec
 
     def _safety_check(
         self,
@@ -372,8 +494,33 @@ class ItbrGuidance:
         for k, v in plan.timings.items():
             if k != "total":
                 st.stage_time_s[k] = st.stage_time_s.get(k, 0.0) + v
-        st.n_rrt_fallbacks += int(plan.rrt_method == "fallback")
+        st.n_rrt_fallbacks += int(plan.rrt_method in ("fallback", "predicted_free"))
         st.n_safety_fallbacks += int(bool(plan.safety))
+
+
+@dataclass(frozen=True)
+class _Recovery:
+    """A watchdog recovery in force."""
+
+    kind: str  # 'fresh', 'relax' or 'back_out'
+    since_s: float
+    until_s: float
+    what: str
+    target_xy: np.ndarray | None = None
+    """The back-out target."""
+
+    def describe(self) -> str:
+        return self.what
+
+
+def _back_along(trail: list[np.ndarray], distance_m: float) -> np.ndarray:
+    """The point ``distance_m`` back along the drone's trail (its start if the trail is shorter)."""
+    travelled = 0.0
+    for i in range(len(trail) - 1, 0, -1):
+        travelled += float(np.linalg.norm(trail[i] - trail[i - 1]))
+        if travelled >= distance_m:
+            return trail[i - 1].copy()
+    return trail[0].copy()
 
 
 def _lift(xy: np.ndarray, z: float) -> np.ndarray:

@@ -1,6 +1,8 @@
 """The one-step reward and the return J of every sampled trajectory, in one array expression.
 
-r_k = w_p * progress - w_c * rel * clearance_penalty - w_d * deviation - w_s * smoothness, except:
+r_k = w_p * progress - w_c * rel * clearance_penalty - w_d * deviation - w_s * smoothness, where
+the clearance penalty's safe distance is capped near the goal at the goal's own clearance
+(``bspline.GoalClearance``), except:
 - a step closer than the drone radius to an obstacle gets rel * collision + (1 - rel) * minimal,
   where rel is the reliability of the nearest obstacle cell: a certain obstacle collides, an
   unreliable (predicted) one only earns the minimal reward and stays passable;
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cgsim.planning.bspline import GoalClearance
 from cgsim.planning.config import RewardConfig
 from cgsim.planning.field_cache import FieldCache
 from cgsim.planning.maps import PlanningMap
@@ -76,7 +79,10 @@ def trajectory_returns(
     dist_prev[:, 1:] = dist_goal[:, :-1]
     progress = (dist_prev - dist_goal) / (speed_max_m_s * dt_s)
     span = cfg.safe_distance_m - drone_radius_m
-    clear_pen = np.clip((cfg.safe_distance_m - d) / span, 0.0, 1.0) ** 2
+    # near the goal ask no more clearance than the goal has (bspline.GoalClearance)
+    goal = GoalClearance.at(goal_xy, evaluation.distance_m, frame)
+    safe = goal.cap(cfg.safe_distance_m, x, y)
+    clear_pen = np.clip((safe - d) / span, 0.0, 1.0) ** 2
     dev = positions - mean_positions[None]
     deviation = (dev[..., 0] ** 2 + dev[..., 1] ** 2) / cfg.deviation_scale_m**2
     du = np.empty_like(actions)

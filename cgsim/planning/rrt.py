@@ -6,8 +6,12 @@ sphere tracing, stepping by the distance to the nearest invalid cell, so open sp
 handful of lookups. A free straight line to the goal skips RRT* altogether, and a still-valid
 previous path can be reused (warm start).
 
-Fallback: if RRT* reaches no goal within its budget (goal behind obstacles or inside inflated
-space), its approximate solution ends at the tree node closest to the goal; that node is linked
+Grid search: if RRT* reaches no goal within its iteration budget, a shortest 8-connected path
+over the same valid cells (``cgsim.planning.grid_search``), shortcut along lines of sight, is the
+mean path when one exists: narrow passages that a sampling budget misses are still found.
+
+Fallback: if the goal is not connected at all (goal behind obstacles or inside inflated space),
+RRT*'s approximate solution ends at the tree node closest to the goal; that node is linked
 straight to the goal and the link is marked, so the reward gives it the minimal reward instead of
 treating it as blocked.
 """
@@ -27,6 +31,7 @@ from ompl import util as ou
 
 from cgsim.planning.field_cache import InflatedGrid, inflated_grid
 from cgsim.planning.fields import obstacle_distance_m
+from cgsim.planning.grid_search import cell_path
 from cgsim.types import GridFrame
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -55,7 +60,7 @@ class MeanPath:
     reachable: int
     """Number of leading vertices reached by the tree; vertices after it form the straight link."""
     method: str
-    """'direct', 'reused', 'rrt*' or 'fallback'."""
+    """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it) or 'fallback'."""
     time_s: float = 0.0
 
 
@@ -157,8 +162,10 @@ class GridPlanner:
         iterations: int | None = None,
         seed: int = 1,
         k_nearest: bool = False,
+        grid_search: bool = True,
     ) -> MeanPath:
-        """The mean path from start to goal: direct line, reused path, RRT* or the fallback.
+        """The mean path from start to goal: direct line, reused path, RRT*, a grid path (with
+        ``grid_search``, when RRT* reaches no goal) or the fallback.
 
         RRT* stops after ``iterations`` (if given) or ``time_budget_s``, whichever comes first;
         ``seed`` (> 0) seeds OMPL's random numbers, so a solve bounded by iterations is
@@ -181,9 +188,26 @@ class GridPlanner:
         if exact:
             path = self.shortcut(pts)
             return MeanPath(path, True, len(path), "rrt*", time.perf_counter() - t0)
+        grid = self.grid_path() if grid_search else None
+        if grid is not None:
+            return MeanPath(grid, True, len(grid), "grid", time.perf_counter() - t0)
         reach = self.shortcut(pts) if len(pts) else s[None, :]
         path = np.vstack([reach, g[None, :]])
         return MeanPath(path, False, len(reach), "fallback", time.perf_counter() - t0)
+
+    def grid_path(self) -> np.ndarray | None:
+        """A shortest 8-connected path over the valid cells from start to goal, shortcut along
+        lines of sight and starting / ending exactly at them; None if they are not connected."""
+        start = self.frame.cells(self.start_xy)
+        goal = self.frame.cells(self.goal_xy)
+        if not (start[2] and goal[2]):
+            return None
+        cells = cell_path(self.valid, (int(start[1]), int(start[0])), (int(goal[1]), int(goal[0])))
+        if cells is None:
+            return None
+        xy = self.frame.cell_to_world(cells[:, ::-1])
+        xy[0], xy[-1] = self.start_xy, self.goal_xy
+        return self.shortcut(xy)
 
     def _rrt_star(
         self,

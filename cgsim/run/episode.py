@@ -114,6 +114,8 @@ class EpisodeResult:
     wall_time_s: float
     series: EpisodeSeries
     flown_path_w: np.ndarray  # (N, 3) at the state-log rate
+    n_guidance_warnings: int = 0
+    """Warnings the guidance raised (e.g. progress-watchdog firings; the log has each text)."""
     context: ContextMap | None = None
     """The context map at the end of the flight (everything observed)."""
 
@@ -147,6 +149,7 @@ class EpisodeResult:
             "shortest_path_reason": None if reachable else Outcome.UNREACHABLE.value,
             "spl": round(self.spl, 4),
             "n_replans": self.n_replans,
+            "n_guidance_warnings": self.n_guidance_warnings,
             "ess_median": (
                 round(float(np.median(self.series.ess)), 3) if self.series.ess else None
             ),
@@ -250,6 +253,7 @@ class _Episode:
         self.path_length_m = 0.0
         self.min_clearance_m = math.inf
         self.n_replans = 0
+        self.n_guidance_warnings = 0
         self._track_clearance(world.start_w)
 
     def start(self, planner_name: str, meta: dict[str, Any]) -> None:
@@ -341,6 +345,9 @@ class _Episode:
         out = self.guidance.update(t, self.state, self.observation)
         self.n_replans += 1
         self.belief = out.belief_map
+        for message in out.warnings:
+            self.n_guidance_warnings += 1
+            self.recorder.log_text(t, "warning", message)
         if out.ess is not None:
             self.series.add_replan(t, out.ess)
             self.recorder.log_metrics(t, {"ess": out.ess})
@@ -384,6 +391,7 @@ class _Episode:
             shortest_path_m=shortest,
             spl=spl(outcome is Outcome.GOAL, shortest, self.path_length_m),
             n_replans=self.n_replans,
+            n_guidance_warnings=self.n_guidance_warnings,
             wall_time_s=time.perf_counter() - self.wall_start,
             series=self.series,
             flown_path_w=np.asarray(self.flown),

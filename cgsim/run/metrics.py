@@ -3,30 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from cgsim.planning.fields import obstacle_distance_m
+from cgsim.planning.grid_search import cell_path, string_pull
 from cgsim.world.grid import OccupancyMap
-
-
-def grid_graph(free: np.ndarray):
-    """Sparse 8-connected graph of the free cells of a (H, W) mask; node = iy * W + ix, edge cost
-    in cells (1 or sqrt 2)."""
-    h, w = free.shape
-    index = np.arange(h * w).reshape(h, w)
-    rows, cols, costs = [], [], []
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        # cells (y, x) and their neighbours (y + dy, x + dx), both on the map
-        src = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
-        dst = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
-        ok = free[src] & free[dst]
-        rows.append(index[src][ok])
-        cols.append(index[dst][ok])
-        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
-    return coo_matrix(
-        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    ).tocsr()
 
 
 def shortest_path_length_m(
@@ -44,41 +24,13 @@ def shortest_path_length_m(
     start = tuple(world_map.world_to_cell(np.asarray(start_xy))[::-1])
     goal = tuple(world_map.world_to_cell(np.asarray(goal_xy))[::-1])
     free[start] = free[goal] = True
-    h, w = free.shape
-    index = np.arange(h * w).reshape(h, w)
-    graph = grid_graph(free)
-    _, pred = dijkstra(graph, directed=False, indices=index[start], return_predecessors=True)
-    if pred[index[goal]] < 0 and index[goal] != index[start]:
+    cells_yx = cell_path(free, start, goal)
+    if cells_yx is None:
         return float("inf")
-    chain = [index[goal]]
-    while chain[-1] != index[start]:
-        chain.append(pred[chain[-1]])
-    cells_yx = np.stack(np.unravel_index(np.asarray(chain[::-1]), (h, w)), axis=1)
     # 8-connected paths overestimate true lengths by up to 8 %; pull the string taut along
     # lines of sight through the free (clearance-respecting) cells
-    taut = _string_pull(cells_yx, free)
+    taut = string_pull(cells_yx, free)
     return float(np.linalg.norm(np.diff(taut, axis=0), axis=1).sum()) * world_map.resolution_m
-
-
-def _line_free(a: np.ndarray, b: np.ndarray, free: np.ndarray) -> bool:
-    n = int(np.ceil(np.abs(b - a).max() * 4)) + 1
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    pts = np.rint(a + (b - a) * t).astype(int)
-    return bool(free[pts[:, 0], pts[:, 1]].all())
-
-
-def _string_pull(cells_yx: np.ndarray, free: np.ndarray) -> np.ndarray:
-    """Greedy shortcutting of a grid path: from each kept cell jump to the farthest visible one."""
-    pts = cells_yx.astype(float)
-    out = [pts[0]]
-    i = 0
-    while i < len(pts) - 1:
-        j = len(pts) - 1
-        while j > i + 1 and not _line_free(pts[i], pts[j], free):
-            j = max(i + 1, i + (j - i) // 2) if j - i > 64 else j - 1
-        out.append(pts[j])
-        i = j
-    return np.asarray(out)
 
 
 def spl(success: bool, shortest_m: float, flown_m: float) -> float:

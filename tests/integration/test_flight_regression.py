@@ -64,23 +64,7 @@ def _replayable(result: EpisodeResult) -> dict:
     return {k: v for k, v in result.summary().items() if k not in timing}
 
 
-KNOWN_STALLS = {
-    # the open goal-near-wall stall (navigation issue, item 2): oracle hovers 0.22 m from a goal
-    # 0.3 m from a wall (tolerance 0.2 m); strict, so the fix shows as an unexpected pass
-    "goal_near_wall": "oracle stalls 0.22 m from a goal 0.3 m from a wall (open)",
-}
-
-
-def _oracle_cases() -> list:
-    return [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=KNOWN_STALLS[n]))
-        if n in KNOWN_STALLS
-        else n
-        for n in sorted(PRESETS)
-    ]
-
-
-@pytest.mark.parametrize("world_name", _oracle_cases())
+@pytest.mark.parametrize("world_name", sorted(PRESETS))
 def test_oracle_reaches_every_goal_without_collision(world_name: str) -> None:
     r = _flight(world_name, "oracle")
     assert r.outcome is Outcome.GOAL, r.summary()

@@ -3,7 +3,8 @@
 ``tests/data/refactor_guard.json`` was written by flying each case with the code as it stood before
 the "one way to do each thing" refactor. A pure refactor must reproduce every number (the flights
 are deterministic per seed); a deliberate behaviour change updates the file in the same commit and
-says so.
+says so. Re-recorded on purpose: for the ESS-banded sampling layer, then for the navigation fixes
+(goal clearance cap, grid search behind RRT*, no hook on short final spans, the progress watchdog).
 """
 
 from __future__ import annotations

@@ -109,3 +109,18 @@ def test_unknown_preset_and_provider(tmp_path):
 def test_collision_must_be_below_minimal_reward(tmp_path):
     with pytest.raises(ConfigError, match="reward.collision < reward.minimal"):
         load_planner_config(_write(tmp_path, "[reward]\ncollision = -5.0\nminimal = -10.0\n"))
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("[reward]\nsafe_distance_m = 0.2\n", "reward.safe_distance_m"),
+        ("[bspline]\nclearance_m = 0.2\n", "bspline.clearance_m"),
+    ],
+)
+def test_clearance_targets_must_not_undercut_the_rrt_inflation(tmp_path, text, field):
+    """RRT* keeps the centre 0.1 + 0.15 m from obstacles; a smaller clearance target would let the
+    smoothing or the samples undo it."""
+    message = rf"field '{field}' = 0.2: must be >= the RRT\* inflation"
+    with pytest.raises(ConfigError, match=message):
+        load_planner_config(_write(tmp_path, text))

@@ -89,3 +89,46 @@ def test_reused_path_drops_vertices_behind_the_drone():
     # a vertex ahead is kept
     ahead = np.array([[0.0, 0.0], [2.0, 1.0], [4.0, 0.0]])
     np.testing.assert_allclose(_rejoin(ahead, np.array([0.5, 0.0]), 0.1)[-2:], ahead[1:])
+
+
+def _zigzag_corridor() -> np.ndarray:
+    """Walls everywhere but a 0.8 m corridor: east along y = 1, a 45-degree leg north-west, then
+    north (the shape of the ``corridor_diagonal`` preset, on this test's 10 m grid)."""
+    free = np.zeros((100, 100), bool)
+    centre = np.concatenate([
+        np.stack([np.linspace(1.0, 7.0, 120), np.full(120, 1.0)], axis=1),
+        np.stack([np.linspace(7.0, 2.0, 140), np.linspace(1.0, 6.0, 140)], axis=1),
+        np.stack([np.full(80, 2.0), np.linspace(6.0, 9.0, 80)], axis=1),
+    ])
+    iy, ix = np.mgrid[0:100, 0:100]
+    cx, cy = (ix + 0.5) * RES, (iy + 0.5) * RES
+    for x, y in centre:
+        free |= (cx - x) ** 2 + (cy - y) ** 2 <= 0.4**2
+    return ~free
+
+
+def test_grid_search_finds_the_narrow_corridor_rrt_star_misses():
+    """With a sampling budget too small for the 0.3 m band left by inflation, RRT* reaches no
+    goal; the grid search over the same valid cells returns a free path instead of the
+    straight-link fallback (which would lead back towards the start)."""
+    occ = _zigzag_corridor()
+    start, goal = np.array([1.0, 1.0]), np.array([2.0, 9.0])
+    grid = GridPlanner(occ, FRAME, 0.25, start, goal)
+    missed = grid.plan(1.0, 3.0, 0.1, iterations=50, grid_search=False)
+    assert missed.method == "fallback" and not missed.found
+    mean = grid.plan(1.0, 3.0, 0.1, iterations=50)
+    assert mean.method == "grid" and mean.found
+    np.testing.assert_allclose(mean.path_xy[0], start)
+    np.testing.assert_allclose(mean.path_xy[-1], goal)
+    assert grid.path_free(mean.path_xy)
+    assert _min_edge_distance_along(occ, mean.path_xy) >= 0.25 - 0.5 * RES
+    # along the corridor's centre line: 6 + 7.07 + 3 = 16.1 m; string pulling cuts the corners
+    length = np.sum(np.linalg.norm(np.diff(mean.path_xy, axis=0), axis=1))
+    assert 13.0 < length < 16.5
+
+
+def test_grid_search_reports_a_goal_that_is_not_connected():
+    grid = GridPlanner(_wall_map(gap=False), FRAME, 0.25, np.array([1.0, 1.0]),
+                       np.array([9.0, 1.0]))
+    assert grid.grid_path() is None
+    assert grid.plan(0.05, 3.0, 0.1, iterations=100).method == "fallback"
