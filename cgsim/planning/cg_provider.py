@@ -1,38 +1,43 @@
-"""``cg``: the context-generative default policy's planning map (observed + predicted cells).
+"""``cg``: the context-generative default policy's planning map (observed + believed cells).
 
-The planning map is the current context with the map predictor's completion of its unknown cells
-in one or two 64x64-cell windows around the drone and towards the goal:
+The planning map is the current context completed by a persistent belief over the whole world
+(``cgsim.planning.cg_belief``), fed by map predictions in one or two 64x64-cell windows around the
+drone and towards the goal:
 
-- observed cells: occupancy 0 / 1 from the *current* context, reliability 1;
-- unknown cells inside a predicted window: a predicted obstacle (occupancy 1) where the
-  predictor's probability reaches ``confidence_threshold``, else free (occupancy 0); reliability
-  is the agreement of the K samples, ``|2 mean(samples) - 1|``, capped at ``reliability_max``;
-- unknown cells outside every window: free with reliability 0, as for ``cn``.
+- observed cells: occupancy 0 / 1 from the *current* context, reliability 1 (they always win);
+- unobserved cells some window predicted: the belief's value, kept until the cell is observed
+  (``belief = "fused"``: blended probabilities, an obstacle at ``confidence_threshold``;
+  ``"sample"``: a committed completion); reliability ``reliability_max`` times the fraction of the K
+  samples that agree with that value (a predicted obstacle no sample backs is worth nothing);
+- unobserved cells no window has covered yet: free with reliability 0, as for ``cn``.
 
 Keeping ``reliability_max`` below 0.5 keeps predicted obstacles out of the planner's "certain"
-set (the reward's dead-on-impact rule and the fcl safety check): RRT* routes round them and the
-samples pay for entering them, but a wrong prediction never blocks the way.
+set (the reward's dead-on-impact rule, the fcl safety check, the planner's no-path fallback that
+frees them): RRT* routes round them and the samples pay for entering them, but a wrong prediction
+never blocks the way.
 
 Prediction is the expensive part (~0.1-0.3 s per window with K = 4 on one CPU core), so it runs
 only when the explored area has grown by ``repredict_area_m2`` or ``repredict_period_s`` has
-passed (flight time); between predictions the last one is reused and only the observed cells are
-refreshed. Planning never imports MuJoCo; torch loads only with the diffusion predictor.
+passed (flight time); in between the belief is reused and only the observed cells are refreshed.
+Planning never imports MuJoCo; torch loads only with the diffusion predictor.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
+from cgsim.planning.cg_belief import Belief, FusedBelief, SampleBelief
 from cgsim.planning.maps import PlanningMap
-from cgsim.predict import make_predictor, predictor_names
-from cgsim.predict.base import MapPredictor, Region
+from cgsim.predict import make_predictor
+from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
+from cgsim.predict.registry import predictor_names, reference_names
 from cgsim.tables import Checked, from_table, setting
 from cgsim.world.spec import World
 
@@ -47,12 +52,21 @@ class CgProviderConfig(Checked):
     where = "cg planner"
     prefix = "provider_options"
 
-    predictor: str = setting("diffusion", choices=tuple(predictor_names()))
-    """Map predictor name (``cgsim.predict.make_predictor``)."""
+    predictor: str = setting(
+        "diffusion", choices=tuple(predictor_names()) + tuple(reference_names())
+    )
+    """Map predictor name (``cgsim.predict.make_predictor``; ``truth`` is a reference)."""
     predictor_options: dict[str, Any] = field(default_factory=dict)
     """Keyword arguments of the predictor (e.g. ``path`` of a diffusion checkpoint)."""
     k: int = setting(4, ge=1)
     """Samples per prediction (their agreement is the reliability of predicted cells)."""
+    belief: Literal["sample", "fused"] = setting("fused", choices=("sample", "fused"))
+    """How predictions persist over the world (``cgsim.planning.cg_belief``): ``"fused"``
+    blended probabilities, ``"sample"`` a committed completion (the new sample most consistent
+    with it replaces it window by window). ``fused`` flew better on the dead ends with the
+    shipped predictor (docs/cg.md)."""
+    fusion_weight: float = setting(0.5, gt=0, le=1)
+    """``belief = "fused"``: weight of the newest prediction on cells predicted before."""
     repredict_area_m2: float = setting(6.0, ge=0)
     """Predict again once the explored area has grown by this much since the last prediction."""
     repredict_period_s: float = setting(1.0, gt=0)
@@ -64,36 +78,39 @@ class CgProviderConfig(Checked):
     behind_fraction: float = setting(0.25, ge=0, le=0.5)
     """Where the drone sits in its window along the goal direction (0 = back edge, 0.5 = centre)."""
     confidence_threshold: float = setting(0.5, gt=0, le=1)
-    """A predicted cell is an obstacle when its occupancy probability is at least this."""
+    """``belief = "fused"``: a predicted cell is an obstacle when its probability is at least
+    this (a committed sample is 0 or 1)."""
     reliability_max: float = setting(0.45, ge=0, le=1)
-    """Cap on the reliability of predicted cells (< 0.5: never a certain obstacle)."""
+    """Reliability of a predicted cell all K samples agree on (< 0.5: never a certain obstacle);
+    it scales with the fraction that agree."""
     seed: int = 0
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
 
 
 @dataclass
 class CgPrediction:
-    """The latest prediction, on the full map grid (for the planner, metrics and logs)."""
+    """The belief after the latest prediction, on the full map grid (for metrics and logs)."""
 
     index: int
     """0 for the first prediction of a flight, then 1, 2, ..."""
     t_s: float
     """Flight time it was made at."""
     prob: np.ndarray  # (H, W) float32
-    """P(occupied): observed cells 0/1 (as then), predicted cells the predictor's probability,
-    unknown cells outside the windows 0 (unknown = free)."""
+    """P(occupied) of the belief: observed cells 0/1 (as then), predicted cells the belief's
+    value (a committed sample's 0/1, or the fused probability), cells never predicted 0."""
     agreement: np.ndarray  # (H, W) float32
-    """|2 mean(samples) - 1| on predicted cells, 0 elsewhere."""
+    """Fraction of the K samples agreeing with the belief on predicted cells, 0 elsewhere."""
     predicted: np.ndarray  # (H, W) bool
-    """Cells inside a predicted window."""
+    """Cells any prediction of this flight covered while they were unobserved."""
     regions: list[Region]
+    """The windows this prediction covered."""
     compute_s: float
     """Wall time the predictor took."""
 
 
 class ContextGenerativeProvider:
-    """``cg``: plans on the observed context completed by a map predictor near the drone
-    (a :class:`~cgsim.planning.maps.PredictingProvider`)."""
+    """``cg``: plans on the observed context completed by a persistent belief fed by a map
+    predictor near the drone (a :class:`~cgsim.planning.maps.PredictingProvider`)."""
 
     name = "cg"
 
@@ -101,6 +118,7 @@ class ContextGenerativeProvider:
         self.config = config or CgProviderConfig()
         self.predictor = _load_predictor(self.config.predictor, self.config.predictor_options)
         self.last_prediction: CgPrediction | None = None
+        self.belief: Belief | None = None
         self.n_predictions = 0
         self.prediction_time_s = 0.0
         self._rng = np.random.default_rng(self.config.seed)
@@ -108,7 +126,10 @@ class ContextGenerativeProvider:
         self._context: ContextMap | None = None
 
     def reset(self, world: World) -> None:
+        if isinstance(self.predictor, ReferencePredictor):
+            self.predictor.reset(world.map)  # a reference reads the true map
         self.last_prediction = None
+        self.belief = None
         self.n_predictions = 0
         self.prediction_time_s = 0.0
         self._rng = np.random.default_rng(self.config.seed)
@@ -121,31 +142,29 @@ class ContextGenerativeProvider:
         self._context = ctx
         if self._due(observation):
             self._predict(observation, world)
-        pred = self.last_prediction
-        assert pred is not None
+        belief = self.belief
+        assert belief is not None
         known = ctx.known
-        predicted = pred.predicted & ~known
-        obstacle = predicted & (pred.prob >= self.config.confidence_threshold)
-        occupancy = (ctx.occupied | obstacle).astype(np.float32)
-        soft = np.minimum(pred.agreement, self.config.reliability_max)
+        predicted = belief.predicted & ~known
+        occupancy = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
+        soft = self.config.reliability_max * belief.agreement()
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
         return PlanningMap(occupancy, reliability, ctx.resolution_m, ctx.origin_xy, self.name)
 
     # --- PredictingProvider (for metrics and logs) ---------------------------------------------
     def predicted_occupancy(self) -> np.ndarray | None:
-        """(H, W) float32 P(occupied) of the latest prediction (``CgPrediction.prob``), or None
-        before the first prediction of a flight."""
+        """(H, W) float32 P(occupied) of the belief after the latest prediction
+        (``CgPrediction.prob``), or None before the first prediction of a flight."""
         return None if self.last_prediction is None else self.last_prediction.prob
 
     def belief_map(self) -> np.ndarray | None:
         """(H, W) bool: what the planner takes as blocked (observed obstacles of the current
-        context + confident predictions in the windows; other unknown cells are free), or None
-        before the first planning map of a flight."""
-        if self._context is None or self.last_prediction is None:
+        context + the belief's obstacles on unobserved cells; other unknown cells are free), or
+        None before the first planning map of a flight."""
+        if self._context is None or self.belief is None:
             return None
-        ctx, pred = self._context, self.last_prediction
-        predicted = pred.predicted & ~ctx.known
-        return ctx.occupied | (predicted & (pred.prob >= self.config.confidence_threshold))
+        ctx = self._context
+        return ctx.occupied | (self.belief.obstacles() & ~ctx.known)
 
     def mean_prediction_time_s(self) -> float:
         return self.prediction_time_s / self.n_predictions if self.n_predictions else 0.0
@@ -159,30 +178,33 @@ class ContextGenerativeProvider:
         elapsed = observation.t_s - pred.t_s
         return grown >= self.config.repredict_area_m2 or elapsed >= self.config.repredict_period_s
 
+    def _new_belief(self, shape: tuple[int, int]) -> Belief:
+        cfg = self.config
+        if cfg.belief == "fused":
+            return FusedBelief(shape, cfg.confidence_threshold, cfg.fusion_weight)
+        return SampleBelief(shape)
+
     def _predict(self, observation: Observation, world: World) -> None:
         ctx = observation.context
+        if self.belief is None:
+            self.belief = self._new_belief(ctx.shape)
+        belief = self.belief
         drone_xy = np.asarray(observation.last_scan.origin_xy, float)
         regions = prediction_windows(ctx, drone_xy, np.asarray(world.goal_xy, float), self.config)
-        prob = ctx.occupied.astype(np.float32)
-        agree_sum = np.zeros(ctx.shape, np.float32)
-        prob_sum = np.zeros(ctx.shape, np.float32)
-        count = np.zeros(ctx.shape, np.float32)
-        tick = time.perf_counter()
+        known = ctx.known
+        compute_s = 0.0
         for region in regions:
+            tick = time.perf_counter()
             p = self.predictor.predict(ctx, region, self.config.k, self._rng)
-            prob_sum[region] += p.prob
-            agree_sum[region] += np.abs(2.0 * p.samples.mean(axis=0) - 1.0)
-            count[region] += 1.0
-        compute_s = time.perf_counter() - tick
-        predicted = count > 0
-        prob[predicted] = prob_sum[predicted] / count[predicted]
-        agreement = np.where(predicted, agree_sum / np.maximum(count, 1.0), 0.0)
+            compute_s += time.perf_counter() - tick
+            belief.update(p, known)
+        prob = np.where(known, ctx.occupied, belief.occupancy()).astype(np.float32)
         self.last_prediction = CgPrediction(
             index=self.n_predictions,
             t_s=observation.t_s,
             prob=prob,
-            agreement=agreement.astype(np.float32),
-            predicted=predicted,
+            agreement=belief.agreement().copy(),
+            predicted=belief.predicted.copy(),
             regions=regions,
             compute_s=compute_s,
         )
@@ -226,16 +248,21 @@ def _axis_window(centre_cells: float, size: int, side: int) -> slice:
 
 
 def _load_predictor(name: str, options: dict[str, Any]) -> MapPredictor:
+    """The predictor ``name``; learned and baseline ones are shared by the flights of this
+    process, a reference (which holds one flight's true map) belongs to its provider."""
     key = (name, tuple(sorted((k, repr(v)) for k, v in options.items())))
-    if key not in _PREDICTORS:
-        try:
-            _PREDICTORS[key] = make_predictor(name, **options)
-        except TypeError as exc:
-            raise ConfigError(
-                f"planner provider_options (cg): predictor_options {options} do not fit "
-                f"predictor {name!r} ({exc})"
-            ) from exc
-    return _PREDICTORS[key]
+    if key in _PREDICTORS:
+        return _PREDICTORS[key]
+    try:
+        predictor = make_predictor(name, **options)
+    except TypeError as exc:
+        raise ConfigError(
+            f"planner provider_options (cg): predictor_options {options} do not fit "
+            f"predictor {name!r} ({exc})"
+        ) from exc
+    if not isinstance(predictor, ReferencePredictor):
+        _PREDICTORS[key] = predictor
+    return predictor
 
 
 def make_cg_provider(**options: Any) -> ContextGenerativeProvider:

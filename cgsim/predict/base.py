@@ -15,6 +15,7 @@ import numpy as np
 
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
+from cgsim.world.grid import OccupancyMap
 
 Region = tuple[slice, slice]  # (rows iy, columns ix) of the context grid
 
@@ -50,6 +51,18 @@ class MapPredictor(Protocol):
     ) -> Prediction:
         """Predict the cells of ``region`` (default: the whole map) with ``k`` samples."""
         ...
+
+
+@runtime_checkable
+class ReferencePredictor(MapPredictor, Protocol):
+    """A predictor that reads the true map (``truth``): a ceiling reference, never a result.
+
+    Whoever runs it hands it the world's map before each flight; the ``cg`` provider does so in
+    its ``reset``, which receives the world.
+    """
+
+    def reset(self, truth: OccupancyMap) -> None:
+        """Predict from ``truth`` from now on (the map of the flight about to start)."""
 
 
 def resolve_region(shape: tuple[int, int], region: Region | None) -> Region:

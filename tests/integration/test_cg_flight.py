@@ -1,4 +1,5 @@
-"""A short real ``cg`` flight: M_Acc series, their summary values, and the predicted-grid log.
+"""A short real ``cg`` flight: M_Acc series, their summary values, and the predicted-grid log
+(the persistent belief).
 
 The ``dead_end`` preset cut at 4 s of flight (MuJoCo physics, scans, ITBR with the diffusion
 predictor); a recorder that keeps what it is handed checks what the episode logs. ~2-12 s.
@@ -49,9 +50,9 @@ def test_cg_flight_logs_predictions_and_map_accuracy():
     assert len(s.m_acc_unobserved) == len(s.m_acc_map) == len(s.t_s) == 41  # 10 Hz for 4 s
     assert all(0.0 <= v <= 1.0 for v in s.m_acc_unobserved + s.m_acc_map)
     # the dead end's unobserved cells are ~95 % free: any sane belief scores well above 0.8
-    assert min(s.m_acc_unobserved) > 0.8  # measured 0.950
+    assert min(s.m_acc_unobserved) > 0.8  # measured 0.949 at the end
     # the whole map includes the observed cells, which the belief gets right
-    assert s.m_acc_map[-1] >= s.m_acc_unobserved[-1]  # measured 0.956 vs 0.950
+    assert s.m_acc_map[-1] >= s.m_acc_unobserved[-1]  # measured 0.956 vs 0.949
     summary = result.summary()
     assert summary["m_acc_unobserved"] == round(s.m_acc_unobserved[-1], 4)
     assert summary["m_acc_map"] == round(s.m_acc_map[-1], 4)
@@ -68,7 +69,16 @@ def test_cg_flight_logs_predictions_and_map_accuracy():
     assert times[0] == 0.0 and np.all(np.diff(times) > 0.05)
     last = predicted[-1][1]
     assert last.shape == world.map.shape and last.min() >= 0.0 and last.max() <= 1.0
-    assert np.array_equal(last, provider.last_prediction.prob)
+    pred = provider.last_prediction
+    assert np.array_equal(last, pred.prob)
+    # the logged layer is the persistent belief: cells predicted by earlier windows that the
+    # last window no longer covers are still there, with the belief's value
+    window = np.zeros(world.map.shape, bool)
+    for region in pred.regions:
+        window[region] = True
+    behind = pred.predicted & ~window & ~result.context.known
+    assert behind.sum() >= 50  # measured 387 cells
+    assert np.array_equal(last[behind], provider.belief.occupancy()[behind])
 
 
 def test_cn_flight_scores_unknown_as_free():

@@ -1,13 +1,15 @@
-"""The context-generative provider: planning-map semantics, re-prediction cadence, windows, errors.
+"""The context-generative provider: planning-map semantics, the persistent belief, re-prediction
+cadence, windows, the ``truth`` reference, errors.
 
 Contexts come from grid ray casts (the sensor's beams, no MuJoCo) on the ``dead_end`` preset.
-Most tests use the cheap ``nearest`` predictor; one runs the committed diffusion checkpoint
-through a whole ``ItbrGuidance.update``; two check what ``update`` reports. ~3 s (~7 s on
-loaded cores).
+Most tests use the cheap ``nearest`` predictor or the ``truth`` reference; one runs the committed
+diffusion checkpoint through a whole ``ItbrGuidance.update``; two check what ``update`` reports.
+~3 s (~7 s on loaded cores).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -19,6 +21,7 @@ from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.mapping.raycast import raycast_grid
 from cgsim.planning import ItbrGuidance, load_planner_config
+from cgsim.planning.cg_belief import FusedBelief, SampleBelief
 from cgsim.planning.cg_provider import (
     CgProviderConfig,
     ContextGenerativeProvider,
@@ -26,6 +29,8 @@ from cgsim.planning.cg_provider import (
     prediction_windows,
 )
 from cgsim.planning.maps import PredictingProvider
+from cgsim.predict import make_predictor
+from cgsim.tables import from_table
 from cgsim.types import Beams2D, DroneState, GuidanceOutput
 from cgsim.world.presets import load_world
 
@@ -54,33 +59,115 @@ def _observation(world, xs, t_s=0.0) -> Observation:
     return Observation(ctx, beams, t_s=t_s)
 
 
-def test_planning_map_cells(world):
+def _window_mask(shape, regions) -> np.ndarray:
+    mask = np.zeros(shape, bool)
+    for region in regions:
+        mask[region] = True
+    return mask
+
+
+@pytest.mark.parametrize("belief", ["sample", "fused"])
+def test_planning_map_cells(world, belief):
     """Observed cells are the context (rel 1); predicted cells are soft; the rest is cn."""
-    provider = make_cg_provider(predictor="nearest", k=2, reliability_max=0.45)
+    provider = make_cg_provider(predictor="nearest", k=2, reliability_max=0.45, belief=belief)
     provider.reset(world)
     obs = _observation(world, np.arange(3.0, 13.6, 0.5))  # inside the U's mouth
     pm = provider.planning_map(obs, world)
     ctx, pred = obs.context, provider.last_prediction
     known = ctx.known
+    assert np.array_equal(pred.predicted, _window_mask(ctx.shape, pred.regions) & ~known)
     assert np.array_equal(pm.occupancy[known] >= 0.5, ctx.occupied[known])
     assert np.all(pm.reliability[known] == 1.0)
     outside = ~pred.predicted & ~known
     assert outside.any()
     assert np.all(pm.occupancy[outside] == 0) and np.all(pm.reliability[outside] == 0)
-    inside = pred.predicted & ~known
+    inside = pred.predicted
     assert np.array_equal(pm.occupancy[inside] >= 0.5, pred.prob[inside] >= 0.5)
-    assert pm.reliability[inside].max() <= 0.45 + 1e-6  # never a "certain" obstacle
+    # reliability = reliability_max x the fraction of samples that agree: nearest's two samples
+    # are the same map, so every predicted cell has full agreement, never a "certain" obstacle
+    np.testing.assert_allclose(pm.reliability[inside], 0.45, atol=1e-6)
     # nearest-fill extends the seen arms into unknown cells: some predicted obstacles exist
     n_pred_obst = int((pm.occupancy[inside] >= 0.5).sum())
     assert n_pred_obst >= 500  # measured 2866 (the back wall copied into the cells behind it)
-    belief = provider.belief_map()
-    assert belief.shape == world.map.shape
-    assert np.array_equal(belief, pm.occupancy >= 0.5)
+    belief_map = provider.belief_map()
+    assert belief_map.shape == world.map.shape
+    assert np.array_equal(belief_map, pm.occupancy >= 0.5)
+    kind = SampleBelief if belief == "sample" else FusedBelief
+    assert isinstance(provider.belief, kind)
+
+
+@pytest.mark.parametrize("belief", ["sample", "fused"])
+def test_predictions_persist_when_the_window_moves(world, belief):
+    """A cell predicted once keeps its predicted value until observed, wherever the window goes;
+    the logged layer (``predicted_occupancy``) shows that belief."""
+    provider = make_cg_provider(predictor="truth", k=2, belief=belief, repredict_period_s=0.1)
+    provider.reset(world)
+    y = world.start_xy[1]
+    ctx = ContextMap.like(world.map)
+    beams = _scan(world, ctx, (3.0, y))
+    provider.planning_map(Observation(ctx, beams, t_s=0.0), world)
+    first = provider.last_prediction
+    first_window = _window_mask(ctx.shape, first.regions)
+    far_xy = (3.0, 3.0)  # the south-west corner: the next window lies elsewhere
+    beams = _scan(world, ctx, far_xy)
+    pm = provider.planning_map(Observation(ctx, beams, t_s=1.0), world)
+    second = provider.last_prediction
+    assert second.index == 1
+    left_behind = first.predicted & ~_window_mask(ctx.shape, second.regions) & ~ctx.known
+    truth = world.map.occupied
+    assert (left_behind & truth).sum() >= 30  # measured 81 true obstacle cells left behind
+    # the truth "predicts" them: they stay obstacles although no window covers them now
+    assert np.all(pm.occupancy[left_behind & truth] == 1.0)
+    assert np.all(pm.occupancy[left_behind & ~truth] == 0.0)
+    np.testing.assert_allclose(pm.reliability[left_behind], 0.45, atol=1e-6)
+    assert np.array_equal(second.prob[left_behind], truth[left_behind].astype(np.float32))
+    assert np.array_equal(provider.predicted_occupancy(), second.prob)
+    assert not first_window[3 * 5, 3 * 5]  # (the far point is outside the first window)
+    # observed cells always win: the first window's cells that are seen now read as the context
+    seen = first.predicted & ctx.known
+    assert seen.any()
+    assert np.array_equal(pm.occupancy[seen] >= 0.5, ctx.occupied[seen])
+
+
+def test_truth_reference_predicts_the_true_map_in_its_windows(world):
+    provider = make_cg_provider(predictor="truth")
+    provider.reset(world)  # the provider hands the reference the world's true map
+    obs = _observation(world, [3.0, 5.0])
+    pm = provider.planning_map(obs, world)
+    pred = provider.last_prediction
+    truth = world.map.occupied
+    inside = pred.predicted
+    assert np.array_equal(pm.occupancy[inside] >= 0.5, truth[inside])
+    assert (pm.occupancy[inside] >= 0.5).sum() >= 100  # the U ahead, unseen yet (measured 204)
+    # the truth outside the windows is not used: unknown cells there are free, as for cn
+    outside = ~inside & ~obs.context.known
+    assert (truth & outside).any() and not (pm.occupancy[outside] > 0).any()
+    with pytest.raises(ConfigError, match="no true map"):
+        make_predictor("truth").predict(obs.context)
+
+
+def test_cg_truth_preset_is_cg_with_the_truth_predictor():
+    cg, ref = load_planner_config("cg"), load_planner_config("cg_truth")
+    assert "reference" in ref.description.lower()
+    assert ref.provider == cg.provider
+    opts = {
+        name: from_table(CgProviderConfig, c.provider_options, "test", "provider_options")
+        for name, c in (("cg", cg), ("cg_truth", ref))
+    }
+    assert opts["cg_truth"].predictor == "truth"
+    assert opts["cg"] == CgProviderConfig()  # cg.toml states the defaults in full
+    assert opts["cg_truth"] == CgProviderConfig(predictor="truth")
+    # nothing else differs (sampler, reward, RRT*, ...)
+    as_cg = dataclasses.replace(
+        ref, name=cg.name, description=cg.description, provider_options=cg.provider_options
+    )
+    assert as_cg == cg
 
 
 def test_repredicts_on_area_or_period_only(world):
-    provider = make_cg_provider(predictor="nearest", k=1, repredict_area_m2=5.0,
-                                repredict_period_s=1.0)
+    provider = make_cg_provider(
+        predictor="nearest", k=1, repredict_area_m2=5.0, repredict_period_s=1.0
+    )
     provider.reset(world)
     obs = _observation(world, [3.0])
     provider.planning_map(obs, world)
@@ -101,8 +188,9 @@ def test_repredicts_on_area_or_period_only(world):
 
 
 def test_observed_cells_follow_the_current_context_between_predictions(world):
-    provider = make_cg_provider(predictor="nearest", k=1, repredict_area_m2=1e9,
-                                repredict_period_s=100.0)
+    provider = make_cg_provider(
+        predictor="nearest", k=1, repredict_area_m2=1e9, repredict_period_s=100.0
+    )
     provider.reset(world)
     obs = _observation(world, [3.0, 3.5])
     provider.planning_map(obs, world)
@@ -142,6 +230,8 @@ def test_windows_towards_goal_inside_the_map(world):
         ({"predictor": "crystal_ball"}, "field 'provider_options.predictor' = 'crystal_ball'"),
         ({"horizon": 3}, "unknown field(s) in [provider_options] ['horizon']"),
         ({"predictor_options": 7}, "field 'provider_options.predictor_options' = 7"),
+        ({"belief": "mean"}, "field 'provider_options.belief' = 'mean': must be one of"),
+        ({"fusion_weight": 0.0}, "field 'provider_options.fusion_weight' = 0.0: must be > 0"),
         ({"predictor": "nearest", "predictor_options": {"bogus": 1}}, "predictor_options"),
     ],
 )
@@ -162,7 +252,10 @@ def test_cg_preset_plans_with_the_diffusion_predictor(world):
     guidance.update(0.0, state, obs)
     pred = guidance.provider.last_prediction
     assert guidance.provider.n_predictions == 1
-    assert int(pred.predicted.sum()) == 64 * 64  # one window, as configured
+    (region,) = pred.regions  # one window, as configured
+    assert np.array_equal(
+        pred.predicted, _window_mask(obs.context.shape, [region]) & ~obs.context.known
+    )
     assert pred.compute_s > 0.0  # how long it takes is `cgsim bench cg`, not a test
     plan = guidance.last_plan
     assert plan is not None and np.isfinite(plan.executed_w).all()

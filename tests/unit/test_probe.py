@@ -1,0 +1,107 @@
+"""The approach probe: the trap and its mouth on the dead-end presets, approach contexts, and the
+recall / precision it reports, checked against predictors whose answers are known (the true map,
+unknown-as-free) and the nearest-cell fill. Grid ray casts only (no MuJoCo, no torch); ~1 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cgsim.errors import ConfigError
+from cgsim.predict import make_predictor
+from cgsim.predict.probe import (
+    DEAD_ENDS,
+    ApproachProbeConfig,
+    approach_context,
+    approach_probe,
+    find_trap,
+    probe_world,
+)
+from cgsim.world.presets import load_world, match_presets
+
+FAST = ApproachProbeConfig(seeds=1, k=2)
+
+
+@pytest.fixture(scope="module")
+def worlds():
+    return {name: load_world(name) for name in DEAD_ENDS}
+
+
+def test_the_dead_end_presets_are_probed():
+    assert sorted(DEAD_ENDS) == match_presets("dead_end*")
+
+
+@pytest.mark.parametrize("name", DEAD_ENDS)
+def test_trap_and_mouth(worlds, name):
+    world = worlds[name]
+    trap = find_trap(world)
+    start = np.asarray(world.start_xy)
+    # the mouth lies on the start-goal line (same row here), west of every wall cell
+    assert trap.mouth_xy[1] == pytest.approx(start[1])
+    cols = np.flatnonzero(trap.walls.any(axis=0))
+    mouth_col = world.map.frame.world_to_cell(trap.mouth_xy)[0]
+    assert mouth_col == cols[0]
+    # a U: walls across the line at the back, and arms along it on both sides
+    rows = np.flatnonzero(trap.walls.any(axis=1))
+    assert rows[0] < world.map.frame.world_to_cell(start)[1] < rows[-1]
+    assert trap.walls.sum() >= 150  # measured 156-222 cells
+    # the scored region holds the whole trap
+    assert trap.walls[trap.region].sum() == trap.walls.sum()
+
+
+def test_approach_context_sees_more_of_the_trap_closer_to_it(worlds):
+    world = worlds["dead_end_deep"]
+    trap = find_trap(world)
+    start = np.asarray(world.start_xy)
+    unit = (trap.mouth_xy - start) / np.linalg.norm(trap.mouth_xy - start)
+    unseen = []
+    for d in (4.0, 3.0, 2.0):
+        ctx = approach_context(world, trap.mouth_xy - d * unit, FAST)
+        ix, iy = world.map.frame.world_to_cell(start)
+        assert ctx.known[iy, ix]  # scanned from the start on
+        unseen.append(int((trap.walls & ~ctx.known).sum()))
+    assert unseen[0] > unseen[2] > 0  # closer: more wall seen, the back wall still hidden
+
+
+def test_truth_predicts_every_unseen_wall_exactly(worlds):
+    truth = make_predictor("truth")
+    world = worlds["dead_end"]
+    truth.reset(world.map)
+    result = probe_world(truth, world, FAST)
+    for scores in [result["pooled"], *result["by_distance_m"].values()]:
+        assert scores["unseen_wall_cells"] > 0
+        assert scores["recall_mean"] == scores["recall_sample"] == 1.0
+        assert scores["precision_mean"] == scores["precision_sample"] == 1.0
+    assert list(result["by_distance_m"]) == ["4", "3", "2"]
+
+
+def test_unknown_as_free_predicts_no_wall(worlds):
+    out = approach_probe(make_predictor("unknown_as_free"), [worlds["dead_end_wide"]], FAST)
+    scores = out["all"]
+    assert scores["recall_mean"] == scores["recall_sample"] == 0.0
+    assert scores["precision_mean"] is None  # nothing predicted: precision undefined, not 0
+    assert scores["predictions"] == 3  # 3 distances x 1 seed
+
+
+def test_nearest_fill_over_all_dead_ends(worlds):
+    """The inpainting baseline extends the arms it has seen: some recall, low precision."""
+    out = approach_probe(make_predictor("nearest"), [worlds[n] for n in DEAD_ENDS], FAST)
+    assert set(out["worlds"]) == set(DEAD_ENDS)
+    pooled = out["all"]
+    assert pooled["predictions"] == 4 * 3
+    assert pooled["unseen_wall_cells"] == sum(
+        w["pooled"]["unseen_wall_cells"] for w in out["worlds"].values()
+    )
+    assert 0.02 < pooled["recall_mean"] < 0.3  # measured 0.064
+    assert 0.02 < pooled["precision_mean"] < 0.5  # measured 0.120
+    assert pooled["recall_sample"] == pooled["recall_mean"]  # its samples are its mean
+
+
+def test_a_distance_beyond_the_start_is_an_error(worlds):
+    with pytest.raises(ConfigError, match="distances_m"):
+        probe_world(
+            make_predictor("nearest"),
+            worlds["dead_end"],
+            ApproachProbeConfig(distances_m=(30.0,), seeds=1),
+        )
