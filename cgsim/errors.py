@@ -27,3 +27,7 @@ class CheckpointError(CgsimError):
 
 class LogFormatError(CgsimError):
     """A log file is corrupt, truncated beyond recovery or not a cgsim MCAP file."""
+
+
+class FileBusyError(CgsimError):
+    """Another process is writing the file (it holds the file's lock: ``cgsim.locks``)."""

@@ -251,7 +251,10 @@ def _convert(hint: Any, value: Any, where: str, name: str) -> Any:
     if hint is float:
         if not _is_number(value):
             raise _error(where, name, value, "must be a number")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond the float range (e.g. 2**1100)
+            raise _error(where, name, value, "is too large for a number") from None
     if hint is str:
         if not isinstance(value, str):
             raise _error(where, name, value, "must be a string")

@@ -24,7 +24,9 @@ TARGETS = {
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="run a benchmark, print JSON")
-    p.add_argument("target", choices=sorted(TARGETS) + ["all"])
+    p.add_argument(
+        "target", choices=sorted(TARGETS) + ["all"], help="what to measure (all: every target)"
+    )
     p.add_argument("--repeats", type=int, default=5, help="repeats per measurement (median)")
     p.add_argument("--out", help="also write the JSON to this file")
     p.set_defaults(func=_run)

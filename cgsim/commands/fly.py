@@ -10,8 +10,20 @@ import numpy as np
 
 from cgsim import strict_json
 from cgsim.errors import ConfigError
-from cgsim.run.episode import EpisodeConfig
-from cgsim.run.flight import FlightRequest, fly
+from cgsim.paths import PLANNERS_DIR
+
+WORLD_HELP = (
+    "world preset name (see `cgsim worlds`), world TOML, or map file "
+    "(.yaml/.yml/.pgm/.map/.png/.npy)"
+)
+SENSORS = ("multiranger", "planar_360")
+"""The sensor presets of ``cgsim.sim.range_sensor.SENSOR_PRESETS`` (stated here so that
+``cgsim --help`` needs no physics; a test holds the two lists equal)."""
+
+
+def planner_presets() -> list[str]:
+    """The shipped planner presets, by name (the TOML files of the package's planners folder)."""
+    return sorted(p.stem for p in PLANNERS_DIR.glob("*.toml"))
 
 
 def parse_xy(text: str | None, label: str) -> tuple[float, float] | None:
@@ -22,6 +34,8 @@ def parse_xy(text: str | None, label: str) -> tuple[float, float] | None:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
         raise ConfigError(f"--{label} must be 'x,y' in metres, got {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ConfigError(f"--{label} must be finite 'x,y' in metres, got {text!r}")
     return x, y
 
 
@@ -45,41 +59,85 @@ def parse_waypoints(text: str, altitude_m: float = math.nan) -> np.ndarray:
     return np.asarray(points)
 
 
-def add_map_file_args(p: argparse.ArgumentParser) -> None:
-    """--resolution/--start/--goal for a world given as a map file (shared by `fly` and `view`)."""
+def add_world_args(p: argparse.ArgumentParser) -> None:
+    """WORLD and --resolution/--start/--goal: how `fly` and `view` choose a world."""
+    p.add_argument("world", help=WORLD_HELP)
     p.add_argument(
         "--resolution",
         type=float,
-        help="map file only: metres per cell (default: the map family's scale, e.g. Berlin 0.1)",
+        metavar="M",
+        help="map file only: metres per cell (default: a ROS YAML's own resolution, a Moving AI "
+        "benchmark's family scale, e.g. Berlin 0.1; other formats need it)",
     )
-    p.add_argument("--start", help="map file only: start 'x,y' in metres")
-    p.add_argument("--goal", help="map file only: goal 'x,y' in metres")
+    p.add_argument(
+        "--start",
+        metavar="X,Y",
+        help="start in metres, e.g. --start -3,1.5 (required with a map file; replaces a "
+        "preset's start)",
+    )
+    p.add_argument(
+        "--goal",
+        metavar="X,Y",
+        help="goal in metres (required with a map file; replaces a preset's goal)",
+    )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("fly", help="fly one episode headless and print its summary")
-    p.add_argument(
-        "world", help="world preset name, world TOML, or map file (.map/.yaml/.png/.npy)"
+    p = sub.add_parser(
+        "fly",
+        help="fly one episode headless and print its summary",
+        description="Fly one episode headless (a planner, or scripted waypoints) and print its "
+        "summary; the flight is logged to ./logs unless told otherwise.",
     )
-    p.add_argument("--planner", default="cn", help="planner preset name or TOML path (default: cn)")
-    p.add_argument("--waypoints", help='scripted flight instead: "x,y,z;x,y,z;..." in metres')
-    p.add_argument("--seed", type=int, default=0)
-    add_map_file_args(p)
-    p.add_argument("--sensor", default="planar_360", help="range sensor preset")
+    add_world_args(p)
+    planners = planner_presets()
     p.add_argument(
-        "--initial-context", type=float, default=0.0, help="fraction revealed at take-off"
+        "--planner",
+        metavar="PLANNER",
+        help=f"planner preset ({', '.join(planners)}) or a planner TOML path (default: cn; "
+        "not with --waypoints)",
     )
     p.add_argument(
-        "--log", help="MCAP log path (default logs/<time>_<world>_<planner>_<seed>.mcap)"
+        "--waypoints",
+        metavar="X,Y[,Z];...",
+        help='scripted flight instead of a planner: "x,y,z;x,y,z;..." in metres (a left-out z '
+        "is the flight altitude)",
     )
-    p.add_argument("--no-log", action="store_true", help="do not write a log")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="the flight's seed (default 0): the same world, planner and seed fly the same flight",
+    )
+    p.add_argument(
+        "--sensor",
+        default="planar_360",
+        choices=SENSORS,
+        help="range sensor preset (default: planar_360)",
+    )
+    p.add_argument(
+        "--initial-context",
+        type=float,
+        default=0.0,
+        metavar="FRACTION",
+        help="fraction of the map revealed at take-off, 0..1 (default 0)",
+    )
+    p.add_argument(
+        "--log",
+        metavar="FILE",
+        help="MCAP log path (default: ./logs/<time>_<world>_<planner>_<seed>.mcap, or under "
+        "$CGSIM_LOGS)",
+    )
+    p.add_argument("--no-log", action="store_true", help="do not write a log (not with --log)")
     p.add_argument("--viser", action="store_true", help="watch the flight live in the browser")
-    p.add_argument("--host", default="127.0.0.1", help="viewer interface (with --viser)")
-    p.add_argument("--port", type=int, default=8080, help="viewer port; 0 = any free (--viser)")
+    p.add_argument("--host", help="with --viser: interface to bind (default 127.0.0.1)")
+    p.add_argument(
+        "--port", type=int, help="with --viser: TCP port, 0 = any free one (default 8080)"
+    )
     p.add_argument(
         "--hold",
         type=float,
-        default=0.0,
+        metavar="SECONDS",
         help="with --viser: keep serving this many seconds after the flight (default 0)",
     )
     p.add_argument(
@@ -91,7 +149,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run)
 
 
+def check_contradictions(args: argparse.Namespace) -> None:
+    """Options that cannot go together are an error, not one silently winning."""
+    if args.log is not None and args.no_log:
+        raise ConfigError("--log and --no-log contradict each other (give one of them)")
+    if args.planner is not None and args.waypoints is not None:
+        raise ConfigError(
+            "--planner and --waypoints contradict each other: a waypoint flight has no planner"
+        )
+    viewer_only = [f"--{k}" for k in ("host", "port", "hold") if getattr(args, k) is not None]
+    if viewer_only and not args.viser:
+        raise ConfigError(f"{', '.join(viewer_only)}: a live-viewer option, given without --viser")
+
+
 def _run(args: argparse.Namespace) -> int:
+    from cgsim.api import fly
+
+    check_contradictions(args)
+    waypoints = None if args.waypoints is None else parse_waypoints(args.waypoints)
+    start, goal = parse_xy(args.start, "start"), parse_xy(args.goal, "goal")
     viewer = None
     extra: list = []
     if args.progress:
@@ -102,35 +178,35 @@ def _run(args: argparse.Namespace) -> int:
         from cgsim.viz.live import LiveViewer
         from cgsim.viz.server import ViewerConfig
 
-        viewer = LiveViewer(ViewerConfig(host=args.host, port=args.port))
+        config = ViewerConfig(
+            host=args.host or "127.0.0.1", port=8080 if args.port is None else args.port
+        )
+        viewer = LiveViewer(config)
         # with --json, stdout carries the JSON line only
         print(f"viewer: {viewer.url}", file=sys.stderr if args.json else sys.stdout, flush=True)
         extra.append(viewer)
-    request = FlightRequest(
-        world=args.world,
-        planner=args.planner,
-        waypoints=None if args.waypoints is None else parse_waypoints(args.waypoints),
-        seed=args.seed,
-        resolution_m=args.resolution,
-        start_xy=parse_xy(args.start, "start"),
-        goal_xy=parse_xy(args.goal, "goal"),
-        log_path="" if args.no_log else args.log,
-        episode=EpisodeConfig(sensor=args.sensor, initial_context_fraction=args.initial_context),
-        extra_recorders=tuple(extra),
-    )
     try:
-        result, log_path = fly(request)
-        if viewer is not None and args.hold > 0:
+        result = fly(
+            args.world,
+            planner=args.planner,
+            seed=args.seed,
+            waypoints=waypoints,
+            resolution=args.resolution,
+            start=start,
+            goal=goal,
+            sensor=args.sensor,
+            initial_context=args.initial_context,
+            log=False if args.no_log else (args.log or True),
+            recorders=extra,
+        )
+        if viewer is not None and args.hold:
             viewer.scene.wait(args.hold)
     finally:
         if viewer is not None:
             viewer.stop()
-    summary = result.summary()
-    if log_path is not None:
-        summary["log"] = str(log_path)
     if args.json:
-        print(strict_json.dumps(summary))
+        print(strict_json.dumps(result.summary))
     else:
-        for key, value in summary.items():
+        for key, value in result.summary.items():
             print(f"{key:>22}: {value}")
     return 0  # a completed flight is data, whatever its outcome

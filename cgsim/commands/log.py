@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import datetime as _dt
 
 from cgsim import strict_json
 from cgsim.record import log_info, recover
@@ -12,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("log", help="inspect or recover MCAP flight logs")
     actions = p.add_subparsers(dest="log_command", metavar="ACTION", required=True)
     info = actions.add_parser("info", help="channels, message counts, duration, run metadata")
-    info.add_argument("file")
+    info.add_argument("file", help="an MCAP file (a complete log or a .part file)")
     info.add_argument("--json", action="store_true", help="print the full description as JSON")
     info.set_defaults(func=_info)
     rec = actions.add_parser("recover", help="rewrite the readable part of an unfinished log")
@@ -34,6 +35,9 @@ def _info(args: argparse.Namespace) -> int:
     )
     print(f"{info['path']}: {kind}, {state}, {info['size_bytes'] / 1e6:.2f} MB")
     print(f"  duration {info['duration_s']:.2f} s, {info['message_count']} messages")
+    if info["log_start_unix_ns"]:
+        start = _dt.datetime.fromtimestamp(info["log_start_unix_ns"] / 1e9, _dt.UTC)
+        print(f"  flown {start.isoformat(timespec='seconds')} (log times are wall clock)")
     run = info["run"] or {}
     for key in ("world", "planner", "seed", "cgsim_version", "git_revision"):
         if key in run:
@@ -54,8 +58,10 @@ def _recover(args: argparse.Namespace) -> int:
         print(strict_json.dumps(report, indent=2))
         return 0
     lost = report["bytes_lost"]
+    # the first message is at the flight's t = 0 (log times are wall clock since format 3)
+    flown_s = report["last_log_time_s"] - report["first_log_time_s"]
     print(
-        f"recovered {report['messages_kept']} messages up to t = {report['last_log_time_s']:.2f} s "
+        f"recovered {report['messages_kept']} messages up to t = {flown_s:.2f} s "
         f"into {report['out']} ({lost} of {report['bytes_total']} bytes unreadable"
         + (f": {report['stopped_at']})" if report["stopped_at"] else ")")
     )

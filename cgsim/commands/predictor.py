@@ -1,10 +1,15 @@
-"""`cgsim predictor train|eval`: train the diffusion map predictor, evaluate all predictors."""
+"""`cgsim predictor train|eval|checksum`: train the diffusion map predictor, evaluate all
+predictors, check (or seal) a checkpoint file."""
 
 from __future__ import annotations
 
 import argparse
 
 from cgsim import strict_json
+from cgsim.errors import ConfigError
+
+MAX_K = 256
+"""Most samples per prediction `eval --k` takes (the default is 4; each is a network batch row)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,6 +23,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--max-minutes", type=float, help="stop (and checkpoint) after this many minutes"
     )
     t.add_argument("--resume", action="store_true", help="continue from train.run_dir/last.pt")
+    t.add_argument(
+        "--out",
+        help="the checkpoint to write (default: train.out_dir/predictor.pt, logs/predictor/...)",
+    )
+    t.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="allow train.out_dir to be the shipped models/predictor (replaces its checkpoint)",
+    )
     t.set_defaults(func=_train)
 
     e = psub.add_parser("eval", help="score every predictor on validation tiles, write JSON + PNG")
@@ -28,7 +42,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     e.add_argument("--k", type=int, default=4, help="samples per prediction")
     e.add_argument("--no-scale-study", action="store_true", help="skip the 0.1 m/cell evaluation")
+    e.add_argument(
+        "--probe",
+        choices=["approach"],
+        help="instead of the tile scores: 'approach' = unseen dead-end walls predicted 2-4 m "
+        "before the mouth, with precision (writes OUT/approach_probe.json)",
+    )
     e.set_defaults(func=_eval)
+
+    c = psub.add_parser(
+        "checksum", help="check a checkpoint (sidecar sha256, inner checksum, finite weights)"
+    )
+    c.add_argument("checkpoint", help="a predictor checkpoint (.pt)")
+    c.add_argument(
+        "--write",
+        action="store_true",
+        help="after the inner checks pass, (re)write FILE.sha256 from the file's bytes",
+    )
+    c.set_defaults(func=_checksum)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -39,7 +70,13 @@ def _train(args: argparse.Namespace) -> int:
     if args.steps is not None:
         cfg.train.steps = args.steps
         cfg.validate("--steps")
-    result = train(cfg, resume=args.resume, max_minutes=args.max_minutes)
+    result = train(  # checks its arguments before building any data
+        cfg,
+        resume=args.resume,
+        max_minutes=args.max_minutes,
+        out_path=args.out,
+        overwrite=args.overwrite,
+    )
     print(
         strict_json.dumps(
             {
@@ -55,6 +92,16 @@ def _train(args: argparse.Namespace) -> int:
 def _eval(args: argparse.Namespace) -> int:
     from cgsim.predict.evaluate import EvalConfig, run_eval
 
+    if not 1 <= args.k <= MAX_K:
+        raise ConfigError(f"--k (samples per prediction) must be in 1..{MAX_K}, got {args.k}")
+    if args.tiles < 1:
+        raise ConfigError(f"--tiles must be >= 1, got {args.tiles}")
+    if args.probe == "approach":
+        from cgsim.predict.probe import run_approach_probe
+
+        report = run_approach_probe(args.checkpoint, args.k, args.out)
+        print(strict_json.dumps(report["all"], indent=2))
+        return 0
     cfg = EvalConfig(
         out_dir=args.out,
         checkpoint=args.checkpoint,
@@ -64,4 +111,30 @@ def _eval(args: argparse.Namespace) -> int:
     )
     report = run_eval(cfg)
     print(strict_json.dumps(report["summary"], indent=2))
+    return 0
+
+
+def _checksum(args: argparse.Namespace) -> int:
+    import torch
+
+    from cgsim.predict.diffusion import (
+        file_sha256,
+        read_checkpoint,
+        sidecar_path,
+        write_sidecar,
+    )
+
+    side = sidecar_path(args.checkpoint)
+    # with --write the sidecar is what is being replaced: check everything but it
+    blob = read_checkpoint(args.checkpoint, torch.device("cpu"), check_sidecar=not args.write)
+    if args.write:
+        write_sidecar(args.checkpoint)
+    report = {
+        "checkpoint": str(args.checkpoint),
+        "sha256": file_sha256(args.checkpoint),
+        "sidecar": str(side) if side.is_file() else None,
+        "inner_checksum": "weights_sha256" in blob,
+        "ok": True,
+    }
+    print(strict_json.dumps(report))
     return 0

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from cgsim import strict_json
 from cgsim.errors import ConfigError
+from cgsim.experiments.config import MAX_SEEDS
+from cgsim.paths import logs_dir
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,14 +55,15 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     if not args.config:
         raise ConfigError("give a study TOML file or a shipped study name (cgsim sweep --list)")
+    _check_numbers(args)  # before the study is read or any world built
     config = load_sweep_config(args.config)
-    if args.planners:
+    if args.planners is not None:
         config.planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+        if not config.planners:
+            raise ConfigError(f"--planners: no planner names in {args.planners!r}")
     if args.seeds is not None:
-        if args.seeds < 1:
-            raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
         config.seeds = list(range(args.seeds))
-    out = Path(args.out) if args.out else Path("logs") / "sweeps" / f"{config.name}.jsonl"
+    out = Path(args.out) if args.out else logs_dir() / "sweeps" / f"{config.name}.jsonl"
     if args.dry_run:
         specs = plan_episodes(config)
         done = done_keys(out, args.retry_errors)
@@ -71,7 +74,10 @@ def _run(args: argparse.Namespace) -> int:
             )
         )
         return 0
-    workers = args.workers or ((os.cpu_count() or 1) if args.ray == "local" else 1)
+    if args.workers is not None:
+        workers = args.workers
+    else:
+        workers = (os.cpu_count() or 1) if args.ray == "local" else 1
     options = SweepOptions(
         out=out,
         workers=workers,
@@ -84,3 +90,22 @@ def _run(args: argparse.Namespace) -> int:
     summary = run_sweep(config, options)
     print(strict_json.dumps(summary.to_dict()))
     return 0
+
+
+WORKERS_PER_CPU = 4
+"""`--workers` above this many per CPU only thrash (each worker is a process with its own
+copy of the flight stack); a Ray cluster's size is set by the cluster, not by --workers."""
+
+
+def _check_numbers(args: argparse.Namespace) -> None:
+    most_workers = WORKERS_PER_CPU * (os.cpu_count() or 1)
+    for flag, value, least, most in (
+        ("--workers", args.workers, 1, most_workers if args.ray in (None, "local") else None),
+        ("--seeds", args.seeds, 1, MAX_SEEDS),
+        ("--max-episodes", args.max_episodes, 0, None),
+    ):
+        if value is not None and value < least:
+            raise ConfigError(f"{flag} must be >= {least}, got {value}")
+        if value is not None and most is not None and value > most:
+            why = f" ({WORKERS_PER_CPU} per CPU here)" if flag == "--workers" else ""
+            raise ConfigError(f"{flag} must be <= {most}{why}, got {value}")

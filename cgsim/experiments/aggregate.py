@@ -8,12 +8,52 @@ from typing import Any
 
 import numpy as np
 
+from cgsim.errors import ConfigError
 from cgsim.experiments.stats import Estimate, mean_interval, wilson_interval
 
 PLANNER_ORDER = ("ci", "cn", "cg", "oracle")
 UNREACHABLE = "unreachable"
 """The outcome of an episode whose goal the true map does not connect to its start: not flown,
 so it is counted apart and enters no rate or mean (``cgsim.run.episode.Outcome``)."""
+
+
+_NUMERIC_SUMMARY = ("spl", "path_length_m")
+
+
+def check_report_rows(rows: list[dict[str, Any]], source: str) -> None:
+    """Refuse rows a report cannot read, naming the file, the row's key and the field.
+
+    A results file is written by `cgsim sweep`, but it is a text file a person may edit or another
+    tool may write: what the tables and figures read is checked here once, so a bad row is one
+    clear error rather than a KeyError deep in a plot.
+    """
+    for row in rows:
+        key = row.get("key", "?")
+        where = f"{source}: row {key!r}"
+        config = row.get("config")
+        if not isinstance(config, dict):
+            raise ConfigError(f"{where}: field 'config' = {config!r}: must be a table")
+        for name in ("world", "planner"):
+            if not isinstance(config.get(name), str):
+                raise ConfigError(
+                    f"{where}: field 'config.{name}' = {config.get(name)!r}: must be a string"
+                )
+        if row.get("status") == "error":
+            continue
+        outcome = row.get("outcome")
+        if not isinstance(outcome, str):
+            raise ConfigError(f"{where}: field 'outcome' = {outcome!r}: must be a string")
+        summary = row.get("summary")
+        if not isinstance(summary, dict):
+            raise ConfigError(f"{where}: field 'summary' = {summary!r}: must be a table")
+        for name in _NUMERIC_SUMMARY:
+            value = summary.get(name, "missing")
+            if value is not None and (
+                isinstance(value, bool) or not isinstance(value, int | float)
+            ):
+                raise ConfigError(
+                    f"{where}: field 'summary.{name}' = {value!r}: must be a number or null"
+                )
 
 
 def planner_sort_key(name: str) -> tuple[int, str]:

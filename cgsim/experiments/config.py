@@ -35,6 +35,8 @@ STUDY_KEYS = {
     "check",  # the tolerances of `cgsim check` (read by cgsim.experiments.check_config)
 }
 GLOB_CHARS = "*?["
+MAX_SEEDS = 10_000
+"""The most seeds a study may ask for (a bigger grid is a typo, not a study)."""
 
 
 @dataclass(frozen=True)
@@ -259,9 +261,9 @@ def _str_list(data: dict[str, Any], key: str, source: str) -> list[str]:
 def _seeds(value: Any, source: str) -> list[int]:
     """``seeds = 5`` means seeds 0..4; a list gives them explicitly."""
     if isinstance(value, int) and not isinstance(value, bool):
-        if value < 0:
+        if not 0 <= value <= MAX_SEEDS:
             raise ConfigError(
-                f"{source}: field 'seeds' must be >= 0 (a count) or a list, got {value}"
+                f"{source}: field 'seeds' = {value}: must be a count in [0, {MAX_SEEDS}] or a list"
             )
         return list(range(value))
     if not isinstance(value, list) or not all(
@@ -270,6 +272,8 @@ def _seeds(value: Any, source: str) -> list[int]:
         raise ConfigError(
             f"{source}: field 'seeds' must be a count or a list of integers >= 0, got {value!r}"
         )
+    if len(value) > MAX_SEEDS:
+        raise ConfigError(f"{source}: field 'seeds' lists {len(value)} seeds: at most {MAX_SEEDS}")
     return list(dict.fromkeys(value))
 
 

@@ -1,7 +1,14 @@
-"""`cgsim report`: a Markdown report with 95 % intervals and PNG plots from a results file."""
+"""`cgsim report`: a Markdown report with 95 % intervals and figures from a results file.
+
+Intervals of means are clipped to each metric's range (an SPL or an accuracy lies in [0, 1], a
+path length is >= 0): a t interval of values piled against a bound would reach past it. Rates use
+the Wilson interval, which lies in [0, 1] by construction. The report says both.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -9,8 +16,9 @@ from typing import Any
 from cgsim import strict_json
 from cgsim.errors import ConfigError
 from cgsim.experiments import plots
-from cgsim.experiments.aggregate import GroupStats, aggregate, row_family
+from cgsim.experiments.aggregate import GroupStats, aggregate, check_report_rows, row_family
 from cgsim.experiments.results import latest_rows, read_rows
+from cgsim.experiments.stats import Estimate
 
 COLUMNS = (
     ("success", "success", True),
@@ -20,6 +28,37 @@ COLUMNS = (
     ("n_eff_final", "N_eff final", False),
     ("m_acc_final", "M_Acc final", False),
 )
+METRIC_RANGE: dict[str, tuple[float, float]] = {
+    "success": (0.0, 1.0),
+    "collision": (0.0, 1.0),
+    "path_length_m": (0.0, math.inf),
+    "spl": (0.0, 1.0),
+    "n_eff_final": (-math.inf, math.inf),
+    "m_acc_final": (0.0, 1.0),
+}
+"""The values each table column can take; its intervals are clipped to them."""
+DPI_RANGE = (30, 1200)
+
+
+def clipped(estimate: Estimate, metric: str) -> Estimate:
+    """``estimate`` with its interval clipped to ``metric``'s range (NaN stays NaN)."""
+    lo, hi = METRIC_RANGE.get(metric, (-math.inf, math.inf))
+    if estimate.n == 0:
+        return estimate
+    return dataclasses.replace(
+        estimate, low=min(max(estimate.low, lo), hi), high=max(min(estimate.high, hi), lo)
+    )
+
+
+def parse_formats(text: str) -> tuple[str, ...]:
+    """'png,svg' -> ('png', 'svg'); an unknown or empty format is a ConfigError."""
+    formats = tuple(dict.fromkeys(f.strip().lower() for f in text.split(",") if f.strip()))
+    unknown = [f for f in formats if f not in plots.FORMATS]
+    if unknown or not formats:
+        raise ConfigError(
+            f"formats must be a comma-separated list of {', '.join(plots.FORMATS)}, got {text!r}"
+        )
+    return formats
 
 
 @dataclass
@@ -29,6 +68,26 @@ class ReportConfig:
     """"t" (Student t) or "bootstrap" for the intervals of means."""
     path_maps: int = 4
     """How many maps get a flown-paths figure."""
+    formats: tuple[str, ...] = ("png", "svg")
+    """Figure formats: png, svg, pdf (each figure in each)."""
+    dpi: int = 200
+    """Resolution of PNG figures."""
+
+    def __post_init__(self) -> None:
+        if not 0 < self.confidence < 1:
+            raise ConfigError(f"confidence must lie in (0, 1), got {self.confidence}")
+        if self.mean_method not in ("t", "bootstrap"):
+            raise ConfigError(f"mean_method must be t or bootstrap, got {self.mean_method!r}")
+        parse_formats(",".join(self.formats))
+        lo, hi = DPI_RANGE
+        if isinstance(self.dpi, bool) or not isinstance(self.dpi, int) or not lo <= self.dpi <= hi:
+            raise ConfigError(f"dpi must be an integer in {lo}..{hi}, got {self.dpi!r}")
+        if self.path_maps < 0:
+            raise ConfigError(f"path_maps must be >= 0, got {self.path_maps}")
+
+    @property
+    def figure_style(self) -> plots.FigureStyle:
+        return plots.FigureStyle(self.formats, self.dpi, self.confidence)
 
 
 def render_tables(stats: list[GroupStats], confidence: float = 0.95) -> str:
@@ -44,7 +103,7 @@ def render_tables(stats: list[GroupStats], confidence: float = 0.95) -> str:
         rule = "|" + "---|" * (len(cols) + 2)
         lines = [header, rule]
         for s in members:
-            cells = [getattr(s, name).format(percent=pct) for name, _, pct in cols]
+            cells = [clipped(getattr(s, name), name).format(percent=pct) for name, _, pct in cols]
             n_text = (
                 f"{s.n}"
                 + (f" (+{s.n_errors} err)" if s.n_errors else "")
@@ -54,7 +113,9 @@ def render_tables(stats: list[GroupStats], confidence: float = 0.95) -> str:
         blocks.append(head + "\n".join(lines))
     note = (
         f"Values are means (rates as %) with {100 * confidence:.0f} % confidence intervals in "
-        "brackets: Wilson for rates, Student t for means. Path length is over successful "
+        "brackets: Wilson for rates (inside [0, 100] % by construction), Student t (or the "
+        "bootstrap) for means, clipped to each metric's range (SPL and M_Acc to [0, 1], path "
+        "length to >= 0). Path length is over successful "
         "flights; N_eff and M_Acc are the values at the end of each flight. Episodes whose goal "
         "the true map does not connect to the start are not flown and are counted apart "
         "(unreachable)."
@@ -106,7 +167,10 @@ def _worlds_for_paths(rows: list[dict[str, Any]], limit: int) -> dict[str, Any]:
 def write_report(
     results: str | Path, out_dir: str | Path | None = None, config: ReportConfig | None = None
 ) -> Path:
-    """Write ``report.md``, ``stats.json`` and the PNG figures into ``out_dir``; returns the .md."""
+    """Write ``report.md``, ``stats.json`` and the figures into ``out_dir``; returns the .md.
+
+    Each figure is written in every format of ``config.formats``; the Markdown shows the PNG
+    when there is one, else the first format."""
     cfg = config or ReportConfig()
     results = Path(results)
     if not results.is_file():
@@ -114,30 +178,33 @@ def write_report(
     rows = latest_rows(read_rows(results))
     if not rows:
         raise ConfigError(f"{results}: no result rows")
+    check_report_rows(rows, str(results))
     out = Path(out_dir) if out_dir else results.with_name(results.stem + "_report")
     out.mkdir(parents=True, exist_ok=True)
     stats = aggregate(rows, cfg.confidence, cfg.mean_method)
+    fs = cfg.figure_style
     figures = {
         "Distance to goal vs time": plots.plot_series_vs_time(
-            rows, "dist_to_goal_m", "distance to goal (m)", out / "dist_to_goal.png"
+            rows, "dist_to_goal_m", "distance to goal (m)", out / "dist_to_goal", fig_style=fs
         ),
         "Explored area vs time": plots.plot_series_vs_time(
-            rows, "explored_area_m2", "explored area (m²)", out / "explored_area.png"
+            rows, "explored_area_m2", "explored area (m²)", out / "explored_area", fig_style=fs
         ),
         "M_Acc (unobserved cells) vs time": plots.plot_series_vs_time(
-            rows, "m_acc_unobserved", "M_Acc", out / "m_acc.png"
+            rows, "m_acc_unobserved", "M_Acc", out / "m_acc", fig_style=fs
         ),
         "N_eff vs time per initial-context level": plots.plot_n_eff_by_context(
-            rows, out / "n_eff_by_context.png"
+            rows, out / "n_eff_by_context", fs
         ),
         "N_eff vs time": plots.plot_series_vs_time(
-            rows, "n_eff", "N_eff (m / m²)", out / "n_eff.png"
+            rows, "n_eff", "N_eff (m / m²)", out / "n_eff", fig_style=fs
         ),
-        "Path length per map": plots.plot_path_length_per_map(rows, out / "path_length.png"),
+        "Path length per map": plots.plot_path_length_per_map(rows, out / "path_length", fs),
         "Flown paths": plots.plot_flown_paths(
-            rows, _worlds_for_paths(rows, cfg.path_maps), out / "flown_paths.png", cfg.path_maps
+            rows, _worlds_for_paths(rows, cfg.path_maps), out / "flown_paths", cfg.path_maps, fs
         ),
     }
+    shown = "png" if "png" in cfg.formats else cfg.formats[0]
     studies = sorted({str(r["config"]["study"]) for r in rows if r.get("config", {}).get("study")})
     outcomes: dict[str, int] = {}
     for r in rows:
@@ -152,13 +219,27 @@ def write_report(
         "## Results per world family and planner",
         render_tables(stats, cfg.confidence),
         "## Figures",
-        *[f"### {title}\n\n![{title}]({p.name})" for title, p in figures.items() if p is not None],
+        *[
+            f"### {title}\n\n![{title}]({p.with_suffix('.' + shown).name})"
+            for title, p in figures.items()
+            if p is not None
+        ],
         "## Episodes that raised",
         render_errors(rows),
     ]
     (out / "stats.json").write_text(
-        strict_json.dumps([s.to_dict() for s in stats], indent=1) + "\n"
+        strict_json.dumps([_clipped_dict(s) for s in stats], indent=1) + "\n"
     )
     md = out / "report.md"
     md.write_text("\n\n".join(parts) + "\n")
     return md
+
+
+def _clipped_dict(stats: GroupStats) -> dict[str, Any]:
+    """``stats.to_dict()`` with the intervals the tables show (clipped to each metric's range)."""
+    out = stats.to_dict()
+    for name in METRIC_RANGE:
+        estimate = getattr(stats, name, None)
+        if isinstance(estimate, Estimate) and name in out:
+            out[name] = clipped(estimate, name).to_dict()
+    return out

@@ -1,18 +1,22 @@
 """The JSONL results file: one row per finished episode, appended and flushed as each one ends.
 
 A sweep killed mid-write leaves at most one partial last line; readers skip it and the next
-append cuts it off first, so a resumed sweep continues a clean file.
+writer cuts it off first (saying so: that episode is flown again), so a resumed sweep continues a
+clean file. A last row that is complete but lacks its newline is kept: the writer adds the
+newline. One writer at a time: :class:`ResultsWriter` holds ``<file>.lock`` (``cgsim.locks``).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
 from cgsim import strict_json
 from cgsim.errors import ConfigError
+from cgsim.locks import WriterLock
 
 ROW_VERSION = 1
 
@@ -29,7 +33,7 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
             continue
         try:
             row = json.loads(line)
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # bad JSON, bad UTF-8, absurd nesting
             if number == len(lines):  # the unfinished write of a killed sweep
                 break
             raise ConfigError(f"{path}: line {number} is not a JSON results row") from None
@@ -37,6 +41,15 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
             raise ConfigError(f"{path}: line {number} is not a results row (no 'key')")
         rows.append(row)
     return rows
+
+
+def _is_row(line: bytes) -> bool:
+    """Whether ``line`` is one whole results row (a JSON object with a key)."""
+    try:
+        row = json.loads(line)
+    except (ValueError, RecursionError):
+        return False
+    return isinstance(row, dict) and "key" in row
 
 
 def latest_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -56,30 +69,57 @@ def done_keys(path: str | Path, retry_errors: bool = False) -> set[str]:
 
 
 class ResultsWriter:
-    """Appends rows to a JSONL file, one flushed (and fsynced) line per episode."""
+    """Appends rows to a JSONL file, one flushed (and fsynced) line per episode.
+
+    Opening it takes the file's lock (FileBusyError at once if another sweep writes it) and
+    repairs the tail, so rows read afterwards are what resuming may skip. The file itself is
+    created by the first append.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._trim_partial_tail()
-        self._file = open(self.path, "a", encoding="utf-8")
+        self._lock = WriterLock(self.path, "results file")
+        self._lock.acquire()
+        try:
+            self._repair_tail()
+        except BaseException:
+            self._lock.release()
+            raise
+        self._file: Any = None
 
-    def _trim_partial_tail(self) -> None:
+    def _repair_tail(self) -> None:
         if not self.path.exists() or self.path.stat().st_size == 0:
             return
         data = self.path.read_bytes()
         if data.endswith(b"\n"):
             return
+        cut = data.rfind(b"\n") + 1
+        if _is_row(data[cut:]):  # a complete row whose newline was never written: keep it
+            with open(self.path, "ab") as f:
+                f.write(b"\n")
+            return
         with open(self.path, "r+b") as f:
-            f.truncate(data.rfind(b"\n") + 1)
+            f.truncate(cut)
+        print(
+            f"sweep: {self.path}: dropped an unfinished last line ({len(data) - cut} bytes, the "
+            "write of a killed sweep); its episode is flown again",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def append(self, row: dict[str, Any]) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "a", encoding="utf-8")
         self._file.write(strict_json.dumps(row, separators=(",", ":")) + "\n")
         self._file.flush()
         os.fsync(self._file.fileno())
 
     def close(self) -> None:
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        self._lock.release()
 
     def __enter__(self) -> ResultsWriter:
         return self

@@ -45,6 +45,8 @@ class SweepOptions:
         self.out = Path(self.out)
         if self.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {self.workers}")
+        if self.max_episodes is not None and self.max_episodes < 0:
+            raise ConfigError(f"--max-episodes must be >= 0, got {self.max_episodes}")
 
 
 @dataclass
@@ -78,7 +80,15 @@ def logs_dir_for(out: Path) -> Path:
 
 
 def run_sweep(config: SweepConfig, options: SweepOptions) -> SweepSummary:
-    """Check the study, then fly every episode not yet in ``options.out``; returns counts."""
+    """Check the study, then fly every episode not yet in ``options.out``; returns counts.
+
+    The results file is locked first (a second sweep on it fails at once, FileBusyError) and
+    its tail repaired, so the episodes skipped are exactly the rows it holds."""
+    with ResultsWriter(options.out) as writer:
+        return _run_sweep(config, options, writer)
+
+
+def _run_sweep(config: SweepConfig, options: SweepOptions, writer: ResultsWriter) -> SweepSummary:
     logs = config.logs if options.logs is None else options.logs
     specs = plan_episodes(config, logs_dir_for(options.out) if logs else None)
     done = done_keys(options.out, options.retry_errors)
@@ -97,17 +107,16 @@ def run_sweep(config: SweepConfig, options: SweepOptions) -> SweepSummary:
     else:
         rows = run_ray(todo, options.ray_address, options.workers)
     bar = _progress(len(todo), config.name, options.progress)
-    with ResultsWriter(options.out) as writer:
-        for row in rows:
-            writer.append(row)
-            summary.ran += 1
-            if row["status"] == "error":
-                summary.errors += 1
-            else:
-                summary.outcomes[row["outcome"]] = summary.outcomes.get(row["outcome"], 0) + 1
-            if bar is not None:
-                bar.set_postfix(failed=summary.errors, refresh=False)
-                bar.update(1)
+    for row in rows:
+        writer.append(row)
+        summary.ran += 1
+        if row["status"] == "error":
+            summary.errors += 1
+        else:
+            summary.outcomes[row["outcome"]] = summary.outcomes.get(row["outcome"], 0) + 1
+        if bar is not None:
+            bar.set_postfix(failed=summary.errors, refresh=False)
+            bar.update(1)
     if bar is not None:
         bar.close()
     summary.wall_time_s = time.perf_counter() - t0
@@ -211,8 +220,14 @@ def run_ray(
     if not ray.is_initialized():
         env = {"env_vars": {name: "1" for name in THREAD_ENV}}
         if address == "local":
+            # address="local": always a private instance, even where `ray start` once recorded
+            # a cluster (a bare init would join that one, and refuses num_cpus there)
             ray.init(
-                num_cpus=workers, include_dashboard=False, runtime_env=env, log_to_driver=False
+                address="local",
+                num_cpus=workers,
+                include_dashboard=False,
+                runtime_env=env,
+                log_to_driver=False,
             )
         else:
             ray.init(address=address, runtime_env=env, log_to_driver=False)

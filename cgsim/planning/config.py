@@ -128,8 +128,10 @@ class RrtConfig(_Table):
     """RRT* iterations per solve: the budget that keeps flights reproducible for a seed (a time
     budget would make the tree depend on the machine's speed). Skipped when the straight line to
     the goal is free or the previous path is still valid."""
-    time_budget_s: float = setting(0.25, gt=0)
-    """Safety cap on one solve's time; reaching it (a slow machine) breaks reproducibility."""
+    time_budget_s: float = setting(2.0, gt=0)
+    """Safety cap on one solve's time; reaching it breaks reproducibility. 1000 iterations take
+    10-120 ms here, so the cap sits far above them: at 0.25 s it was reached on a machine loaded
+    with several flights per core, and cg flights then differed from run to run."""
     range_m: float = setting(3.0, gt=0)
     """Longest tree edge."""
     goal_bias: float = setting(0.1, ge=0, le=1)

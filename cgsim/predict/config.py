@@ -88,8 +88,9 @@ class TrainConfig(_Table):
     ckpt_every: int = setting(250, ge=1)
     seed: int = 0
     threads: int = setting(2, ge=1)
-    out_dir: str = "models/predictor"
-    """Where the lean checkpoint (weights + config) goes."""
+    out_dir: str = "logs/predictor"
+    """Where the lean checkpoint (weights + config) goes, as ``predictor.pt``. Not the shipped
+    ``models/predictor`` by default: replacing that one takes ``--overwrite`` or ``--out``."""
     run_dir: str = "logs/predictor_train"
     """Where resumable checkpoints (with optimiser state) and the loss log go."""
 

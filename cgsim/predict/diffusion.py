@@ -11,6 +11,7 @@ batch; the samples are the thresholded clean-map predictions of the last step.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -87,6 +88,13 @@ def sample_tiles(
     return prob.cpu().numpy(), p.view(n, k, t_h, t_w).cpu().numpy()
 
 
+PREDICTION_THREADS = 1
+"""torch CPU threads a loaded predictor uses by default. A flight is usually one of many processes
+(sweep workers, a test run, other jobs): on a loaded 2-core machine two OpenMP threads that wait
+for each other made one K = 4 window take 10 s instead of 0.2-0.3 s (measured: 8 s of a `cg` flight
+at 0.09x real time, 2.3x with one thread). One thread costs ~1.7x on an idle machine."""
+
+
 class DiffusionPredictor:
     """The learned predictor behind the ``MapPredictor`` interface."""
 
@@ -109,9 +117,19 @@ class DiffusionPredictor:
 
     @classmethod
     def load(
-        cls, path: str | Path | None = None, device: torch.device | None = None, **overrides
+        cls,
+        path: str | Path | None = None,
+        device: torch.device | None = None,
+        threads: int | None = PREDICTION_THREADS,
+        **overrides,
     ) -> DiffusionPredictor:
-        """Load a checkpoint (default: the committed one); sampler fields may be overridden."""
+        """Load a checkpoint (default: the committed one); sampler fields may be overridden.
+
+        ``threads``: torch's intra-op CPU threads for this process (``torch.set_num_threads``);
+        None leaves torch's setting alone.
+        """
+        if threads is not None:
+            torch.set_num_threads(max(1, int(threads)))
         net, cfg = load_checkpoint(path or CHECKPOINT, device or torch.device("cpu"))
         for key, value in overrides.items():
             if key == "match_scale":
@@ -170,35 +188,146 @@ class DiffusionPredictor:
         return prob_c[np.ix_(iy, ix)], samp_c[:, iy[:, None], ix[None, :]]
 
 
+CHECKPOINT_FORMAT = "cgsim-predictor-1"
+SIDECAR_SUFFIX = ".sha256"
+"""``predictor.pt.sha256`` beside a checkpoint: the file's sha256 (``sha256sum -c`` format)."""
+
+
+def weights_sha256(state: dict) -> str:
+    """sha256 of a state dict's tensors (names, dtypes, shapes, bytes, in name order): the
+    same for the same weights whatever the file layout; stored as ``weights_sha256``."""
+    h = hashlib.sha256()
+    for name in sorted(state):
+        t = state[name].detach().cpu().contiguous()
+        h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return h.hexdigest()
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def sidecar_path(path: str | Path) -> Path:
+    path = Path(path)
+    return path.with_name(path.name + SIDECAR_SUFFIX)
+
+
+def write_sidecar(path: str | Path) -> Path:
+    """(Re)write ``path``'s sha256 sidecar from its current bytes; returns the sidecar's path."""
+    path = Path(path)
+    side = sidecar_path(path)
+    tmp = side.with_name(side.name + ".tmp")
+    tmp.write_text(f"{file_sha256(path)}  {path.name}\n")
+    tmp.replace(side)
+    return side
+
+
+def _non_finite(state: dict) -> tuple[str, int, int] | None:
+    """(name, bad count, size) of the first floating tensor with NaN or Inf, else None."""
+    for name in sorted(state):
+        t = state[name]
+        if torch.is_tensor(t) and t.is_floating_point():
+            bad = int((~torch.isfinite(t)).sum())
+            if bad:
+                return name, bad, t.numel()
+    return None
+
+
 def save_checkpoint(path: str | Path, net: DenoiserUNet, cfg: PredictorConfig, extra: dict) -> None:
-    """Write weights + config (+ ``extra``: step, optimiser, metrics) atomically."""
+    """Write weights + config (+ ``extra``: step, optimiser, metrics) atomically, with the
+    weights' sha256 inside (``weights_sha256``), so a copy of the file stays checkable alone.
+
+    Non-finite weights are refused (CheckpointError): a diverged run never replaces a
+    checkpoint. A sidecar already beside ``path`` (the shipped checkpoint has one) is rewritten
+    for the new bytes: the old one goes before the rename and the new one comes after it, so a
+    crash in between leaves no sidecar, never a stale one."""
     from cgsim.predict.config import to_dict
 
     path = Path(path)
+    state = net.state_dict()
+    bad = _non_finite(state)
+    if bad is not None:
+        name, count, size = bad
+        raise CheckpointError(
+            f"{path}: not written: weight {name!r} has {count} of {size} values NaN or Inf "
+            "(training diverged; lower train.lr or resume from an earlier checkpoint)"
+        )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    torch.save(
-        {"format": "cgsim-predictor-1", "config": to_dict(cfg), "model": net.state_dict(), **extra},
-        tmp,
-    )
+    blob = {
+        "format": CHECKPOINT_FORMAT,
+        "config": to_dict(cfg),
+        "model": state,
+        "weights_sha256": weights_sha256(state),
+        **extra,
+    }
+    torch.save(blob, tmp)
+    side = sidecar_path(path)
+    if not side.is_file():
+        tmp.replace(path)
+        return
+    side_tmp = side.with_name(side.name + ".tmp")
+    side_tmp.write_text(f"{file_sha256(tmp)}  {path.name}\n")
+    side.unlink()
     tmp.replace(path)
+    side_tmp.replace(side)
 
 
-def load_checkpoint(path: str | Path, device: torch.device) -> tuple[DenoiserUNet, PredictorConfig]:
-    """Weights and config from ``path``; missing or corrupt -> ``CheckpointError``."""
+def read_checkpoint(path: str | Path, device: torch.device, check_sidecar: bool = True) -> dict:
+    """The checked contents of a checkpoint file: its bytes match the sidecar (when there is
+    one), it is a cgsim predictor checkpoint, its weights match ``weights_sha256`` (when
+    stored) and are finite. Anything else is a CheckpointError naming the file."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no predictor checkpoint; {TRAIN_HINT}")
+    side = sidecar_path(path)
+    if check_sidecar and side.is_file():
+        expected = side.read_text(errors="replace").split(maxsplit=1)[:1]
+        actual = file_sha256(path)
+        if expected != [actual]:
+            raise CheckpointError(
+                f"{path}: its bytes do not match the checksum in {side} (sha256 {actual[:16]}..., "
+                f"expected {(expected or ['nothing'])[0][:16]}...): the file is damaged or was "
+                "replaced; restore it or retrain it (a file replaced on purpose: "
+                f"`cgsim predictor checksum {path} --write`)"
+            )
     try:
         blob = torch.load(path, map_location=device, weights_only=True)
     except Exception as exc:  # torch raises many types for a truncated/garbled file
         raise CheckpointError(
             f"{path}: corrupt predictor checkpoint ({_first_line(exc)}); {TRAIN_HINT}"
         ) from exc
-    if not isinstance(blob, dict) or blob.get("format") != "cgsim-predictor-1":
+    if not isinstance(blob, dict) or blob.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(
             f"{path}: not a cgsim predictor checkpoint (field 'format'); {TRAIN_HINT}"
         )
+    state = blob.get("model")
+    if not isinstance(state, dict) or not all(torch.is_tensor(v) for v in state.values()):
+        raise CheckpointError(f"{path}: field 'model' is not a set of weights; {TRAIN_HINT}")
+    stored = blob.get("weights_sha256")
+    if stored is not None and stored != weights_sha256(state):
+        raise CheckpointError(
+            f"{path}: the weights do not match their checksum (field 'weights_sha256'): the "
+            f"file is damaged; {TRAIN_HINT}"
+        )
+    bad = _non_finite(state)
+    if bad is not None:
+        name, count, size = bad
+        raise CheckpointError(
+            f"{path}: weight {name!r} has {count} of {size} values NaN or Inf; {TRAIN_HINT}"
+        )
+    return blob
+
+
+def load_checkpoint(path: str | Path, device: torch.device) -> tuple[DenoiserUNet, PredictorConfig]:
+    """Weights and config from ``path``, checked by :func:`read_checkpoint`."""
+    path = Path(path)
+    blob = read_checkpoint(path, device)
     try:
         cfg = from_dict(blob["config"], where=f"{path} [config]")
         net = DenoiserUNet(cfg.model)

@@ -4,7 +4,8 @@ Each step draws a batch of tiles, applies a random rotation/flip per tile, noise
 at a uniform random time and asks the network for the clean map. Unobserved cells carry the loss
 (observed cells a small weight). An EMA of the weights is what gets saved. Resumable checkpoints
 (weights, EMA, optimiser, RNG states) go to ``train.run_dir``; the lean checkpoint that
-``DiffusionPredictor.load`` reads goes to ``train.out_dir/predictor.pt``.
+``DiffusionPredictor.load`` reads goes to ``train.out_dir/predictor.pt`` (or ``out_path``). The
+shipped checkpoint is replaced only when asked for (``overwrite``, or ``out_path`` naming it).
 """
 
 from __future__ import annotations
@@ -14,16 +15,23 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
 from torch.nn import functional as F
 from tqdm import tqdm
 
-from cgsim.errors import CheckpointError
+from cgsim.errors import CheckpointError, ConfigError
 from cgsim.predict.config import PredictorConfig, project_path
 from cgsim.predict.dataset import TileSet, build_tileset
-from cgsim.predict.diffusion import context_tensors, default_device, save_checkpoint
+from cgsim.predict.diffusion import (
+    CHECKPOINT,
+    context_tensors,
+    default_device,
+    read_checkpoint,
+    save_checkpoint,
+)
 from cgsim.predict.model import DenoiserUNet, alpha_bar, n_params
 
 EMA_DECAY = 0.998
@@ -93,14 +101,54 @@ def val_brier(net: DenoiserUNet, val: TileSet, device: torch.device, batch: int 
     return err / max(count, 1)
 
 
+def output_checkpoint(
+    cfg: PredictorConfig, out_path: str | Path | None = None, overwrite: bool = False
+) -> Path:
+    """Where training writes its lean checkpoint: ``out_path``, else ``train.out_dir``'s
+    ``predictor.pt``. Raises ConfigError if that is the shipped checkpoint and nobody asked to
+    replace it (``overwrite``, or ``out_path`` naming it)."""
+    out = (
+        Path(out_path) if out_path is not None else project_path(cfg.train.out_dir) / "predictor.pt"
+    )
+    told = overwrite or out_path is not None
+    if not told and out.resolve() == CHECKPOINT.resolve():
+        raise ConfigError(
+            f"predictor train: field 'train.out_dir' = {cfg.train.out_dir!r} would replace the "
+            f"shipped checkpoint {out}; set another out_dir, or replace it on purpose with "
+            f"--out {out} (or --overwrite)"
+        )
+    return out
+
+
+def check_run(cfg: PredictorConfig, resume: bool, max_minutes: float | None) -> Path:
+    """The checks of a training run that need no data (made before any work); returns the
+    resumable checkpoint's path."""
+    if max_minutes is not None and not (math.isfinite(max_minutes) and max_minutes > 0):
+        raise ConfigError(f"--max-minutes must be a finite number > 0, got {max_minutes}")
+    run_ckpt = project_path(cfg.train.run_dir) / "last.pt"
+    if resume and not run_ckpt.is_file():
+        raise CheckpointError(
+            f"{run_ckpt}: nothing to resume from (field 'train.run_dir' = "
+            f"{cfg.train.run_dir!r}); run `cgsim predictor train` without --resume"
+        )
+    return run_ckpt
+
+
 def train(
     cfg: PredictorConfig,
     resume: bool = False,
     max_minutes: float | None = None,
     progress: bool = True,
+    out_path: str | Path | None = None,
+    overwrite: bool = False,
 ) -> TrainResult:
-    """Train (or resume) the predictor per ``cfg``; returns the losses and validation Brier."""
+    """Train (or resume) the predictor per ``cfg``; returns the losses and validation Brier.
+
+    ``out_path``: the lean checkpoint (default ``train.out_dir/predictor.pt``); ``overwrite``
+    allows that to be the shipped one. Bad arguments raise before any data is built."""
     tc = cfg.train
+    out = output_checkpoint(cfg, out_path, overwrite)
+    run_ckpt = check_run(cfg, resume, max_minutes)
     torch.set_num_threads(tc.threads)
     torch.manual_seed(tc.seed)
     device = default_device()
@@ -111,8 +159,7 @@ def train(
     ema = copy.deepcopy(net).eval()
     opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     rng = np.random.default_rng(tc.seed)
-    run_dir = project_path(tc.run_dir)
-    run_ckpt = run_dir / "last.pt"
+    run_dir = run_ckpt.parent
     step, losses = 0, []
     if resume:
         step, losses, rng = _resume(run_ckpt, net, ema, opt, device)
@@ -156,7 +203,7 @@ def train(
             losses.append(float(np.mean(window)))
             window = []
             brier = val_brier(ema, val, device)
-            _save(cfg, net, ema, opt, step, losses, rng, brier, run_ckpt)
+            _save(cfg, net, ema, opt, step, losses, rng, brier, run_ckpt, out)
             bar.write(f"step {step}: loss {losses[-1]:.4f}  val Brier(unobserved) {brier:.4f}")
         if out_of_time:
             break
@@ -169,9 +216,9 @@ def train(
     return result
 
 
-def _save(cfg, net, ema, opt, step, losses, rng, brier, run_ckpt) -> None:
+def _save(cfg, net, ema, opt, step, losses, rng, brier, run_ckpt, out) -> None:
     extra = {"step": step, "val_brier_unobserved": brier}
-    save_checkpoint(project_path(cfg.train.out_dir) / "predictor.pt", ema, cfg, extra)
+    save_checkpoint(out, ema, cfg, extra)
     save_checkpoint(
         run_ckpt,
         ema,
@@ -190,12 +237,8 @@ def _save(cfg, net, ema, opt, step, losses, rng, brier, run_ckpt) -> None:
 
 
 def _resume(path, net, ema, opt, device):
-    if not path.is_file():
-        raise CheckpointError(
-            f"{path}: nothing to resume from; run `cgsim predictor train` without --resume"
-        )
+    blob = read_checkpoint(path, device)  # checksums and finite weights (check_run: it exists)
     try:
-        blob = torch.load(path, map_location=device, weights_only=True)
         net.load_state_dict(blob["net"])
         ema.load_state_dict(blob["model"])
         opt.load_state_dict(blob["opt"])

@@ -2,7 +2,8 @@
 
 ``McapRecorder`` implements the loop's ``cgsim.run.recorder.Recorder`` contract (which also holds
 ``NullRecorder`` and ``TeeRecorder``). Apart from that contract, this package depends on nothing
-of cgsim but plain data types (``OccupancyMap``) and the errors.
+of cgsim but plain data types (``OccupancyMap``), the world's extrusion (the obstacle cubes a log
+carries for Foxglove) and the errors.
 """
 
 from cgsim.record.flight_log import (

@@ -16,12 +16,26 @@ topic                  schema                       content
 ``/plan``              ``foxglove.SceneUpdate``     mean path, weighted samples, executed, flown
 ``/metrics``           JSON                         ``{name: float}``
 ``/log``               ``foxglove.Log``             text messages
+``/world/obstacles``   ``foxglove.SceneUpdate``     obstacles, boundary walls and floor as cubes
+``/drone/model``       ``foxglove.SceneUpdate``     the drone drawn large, locked to ``drone``
 =====================  ===========================  =============================================
 
+The two scene topics hold one message each, at the flight's first timestamp, on channels marked
+latched (``latching: 1``, the ROS convention): Foxglove shows the latest message before the
+playhead, so the walls and the drone model stay visible however the log is seeked. The drone
+model is frame-locked to the ``drone`` frame of ``/tf``, so it follows the pose without being
+re-sent. Grids carry their value field and ``red``/``green``/``blue``/``alpha`` fields (the
+palette of ``cgsim.record.grid_colours``), which Foxglove's 3D panel draws as is.
+
 MCAP metadata records: ``cgsim.run`` (the run's metadata, one JSON value per key, plus
-``format``/``format_version``), ``cgsim.world_map`` (the map, bit-packed, so a replay needs nothing
-else), ``cgsim.summary`` (written on close) and ``cgsim.recovered`` (written by ``recover``).
-Log times are simulation time in nanoseconds from the start of the flight.
+``format``/``format_version`` and ``log_start_unix_ns``), ``cgsim.world_map`` (the map,
+bit-packed, so a replay needs nothing else), ``cgsim.summary`` (written on close) and
+``cgsim.recovered`` (written by ``recover``).
+
+Log times (and message timestamps) are wall-clock nanoseconds since the Unix epoch: the flight's
+simulated t = 0 is logged at ``log_start_unix_ns`` (the wall clock when the recorder started),
+and simulation time is ``log time - log_start_unix_ns``; the reader gives simulation seconds.
+Format 1 and 2 logs have no ``log_start_unix_ns``: their log times are simulation time.
 """
 
 from __future__ import annotations
@@ -39,9 +53,10 @@ import numpy as np
 from cgsim.world.grid import OccupancyMap
 
 FORMAT_NAME = "cgsim-flight-log"
-FORMAT_VERSION = 2
-"""2: ``/plan`` may store only the heaviest samples (``sample_indices``), weights as base64
-float64; 1 stored all samples and JSON weights. The reader reads both."""
+FORMAT_VERSION = 3
+"""3: wall-clock log times (``log_start_unix_ns``), the scene topics, coloured grids.
+2: ``/plan`` may store only the heaviest samples (``sample_indices``), weights as base64
+float64; 1 stored all samples and JSON weights. The reader reads all three."""
 
 WORLD_FRAME = "world"
 DRONE_FRAME = "drone"
@@ -56,12 +71,23 @@ GRID_TOPIC_PREFIX = "/map/"
 TOPIC_PLAN = "/plan"
 TOPIC_METRICS = "/metrics"
 TOPIC_LOG = "/log"
+TOPIC_WORLD_SCENE = "/world/obstacles"
+TOPIC_DRONE_MODEL = "/drone/model"
+LATCHED = {"latching": "1"}
+"""Channel metadata of the topics written once at the first timestamp (ROS 1's convention)."""
 
 META_RUN = "cgsim.run"
 META_MAP = "cgsim.world_map"
 META_SUMMARY = "cgsim.summary"
 META_RECOVERED = "cgsim.recovered"
+RUN_LOG_START_KEY = "log_start_unix_ns"
+"""Key in ``cgsim.run``: the log time (ns since the Unix epoch) of simulated t = 0."""
 
+# scene-entity ids inside /world/obstacles and /drone/model
+ENTITY_OBSTACLES = "obstacles"
+ENTITY_WALLS = "boundary_walls"
+ENTITY_FLOOR = "floor"
+ENTITY_DRONE = "drone_model"
 # scene-entity ids inside /plan
 ENTITY_MEAN = "plan_mean"
 ENTITY_SAMPLES = "plan_samples"
@@ -78,10 +104,13 @@ PLAN_SAMPLE_INDICES_KEY = "sample_indices"
 SCAN_MAX_RANGE_KEY = "max_range_m"
 
 # Float grids whose values all lie in [0, 1] (probabilities) are stored as uint8 = round(255 p):
-# a quarter of the bytes of float32, error <= 1/510. Other grids keep their dtype.
+# a quarter of the bytes of float32, error <= 1/510. Other grids keep their dtype. Each cell is the
+# value, then its colour as four uint8 fields (format 3; formats 1-2 stored the value alone).
 GRID_FIELD_INT8 = "value"
 GRID_FIELD_FLOAT32 = "value_f32"
 GRID_FIELD_PROB_U8 = "probability_x255"
+GRID_VALUE_FIELDS = (GRID_FIELD_INT8, GRID_FIELD_FLOAT32, GRID_FIELD_PROB_U8)
+GRID_COLOUR_FIELDS = ("red", "green", "blue", "alpha")
 
 TELEMETRY_SCHEMA = {
     "type": "object",
@@ -97,10 +126,16 @@ METRICS_SCHEMA = {"type": "object", "additionalProperties": {"type": ["number", 
 
 
 def seconds_to_ns(t_s: float) -> int:
-    """Simulation seconds -> MCAP log time (ns); the flight starts at 0."""
+    """Simulation seconds -> nanoseconds of simulation time (the flight starts at 0)."""
     if not math.isfinite(t_s) or t_s < 0:
         raise ValueError(f"log time must be a finite number of seconds >= 0, got {t_s}")
     return int(round(t_s * 1e9))
+
+
+def log_start_ns(run_meta: dict[str, Any] | None) -> int:
+    """The log time of simulated t = 0 stated by a ``cgsim.run`` record (0 before format 3)."""
+    value = (run_meta or {}).get(RUN_LOG_START_KEY, 0)
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 
 def ns_to_seconds(t_ns: int | np.ndarray) -> float | np.ndarray:

@@ -1,7 +1,9 @@
 """Reading flight logs: ``read_log`` (everything, as arrays) and ``log_info`` (a description).
 
-Any file that is not a complete cgsim flight log raises ``LogFormatError`` naming the file; a
-``.part`` file left by a killed writer is pointed at ``cgsim log recover``.
+Times come back as simulation seconds from the flight's start, whatever the log times are (wall
+clock since format 3, see ``cgsim.record.format``). Any file that is not a complete cgsim flight
+log raises ``LogFormatError`` naming the file; a ``.part`` file left by a killed writer is
+pointed at ``cgsim log recover``.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from cgsim.record.scan_plane import quat_wxyz_to_rotation
 from cgsim.record.stream import MCAP_MAGIC, check_magic, scan_stream
 
 _LEVEL_NAMES = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
+# /tf: the same numbers as /drone/pose; the scene topics: the map record and a fixed model
+_SKIPPED_TOPICS = frozenset({F.TOPIC_TF, F.TOPIC_WORLD_SCENE, F.TOPIC_DRONE_MODEL})
 
 
 def _open_checked(path: Path):
@@ -60,16 +64,32 @@ def _points(line) -> np.ndarray:
     return np.array([(p.x, p.y, p.z) for p in line.points], dtype=float).reshape(-1, 3)
 
 
+_GRID_DTYPES: dict[str, npt.DTypeLike] = {
+    F.GRID_FIELD_INT8: np.int8,
+    F.GRID_FIELD_FLOAT32: "<f4",
+    F.GRID_FIELD_PROB_U8: np.uint8,
+}
+
+
 def _decode_grid(msg, t_s: float) -> GridFrame:
-    field = msg.fields[0]
-    dtype: dict[str, npt.DTypeLike] = {
-        F.GRID_FIELD_INT8: np.int8,
-        F.GRID_FIELD_FLOAT32: "<f4",
-        F.GRID_FIELD_PROB_U8: np.uint8,
-    }
-    if field.name not in dtype:
-        raise ValueError(f"grid field {field.name!r} is not one cgsim writes")
-    values = np.frombuffer(msg.data, dtype=dtype[field.name]).reshape(-1, msg.column_count)
+    # the value field among the colour fields (format 3), or alone (formats 1-2)
+    field = next((f for f in msg.fields if f.name in F.GRID_VALUE_FIELDS), None)
+    if field is None:
+        names = [f.name for f in msg.fields]
+        raise ValueError(f"grid fields {names} hold none of the values cgsim writes")
+    if msg.row_stride != msg.column_count * msg.cell_stride:
+        raise ValueError(
+            f"grid row stride {msg.row_stride} is not {msg.column_count} x {msg.cell_stride}"
+        )
+    cell = np.dtype(
+        {
+            "names": ["v"],
+            "formats": [_GRID_DTYPES[field.name]],
+            "offsets": [field.offset],
+            "itemsize": msg.cell_stride,
+        }
+    )
+    values = np.frombuffer(msg.data, dtype=cell)["v"].reshape(-1, msg.column_count)
     if field.name == F.GRID_FIELD_PROB_U8:
         values = values.astype(np.float32) / 255.0
     else:
@@ -182,6 +202,7 @@ def _read(path: Path, reader, summary) -> FlightLog:
         raise LogFormatError(f"{path}: flight log lacks the '{F.META_MAP}' record")
     world_map, height_m = F.decode_map(records[F.META_MAP])
 
+    start_ns = F.log_start_ns(meta)  # log time of simulated t = 0
     factory = DecoderFactory()
     decoders: dict[int, Any] = {}
     max_range = {
@@ -200,9 +221,9 @@ def _read(path: Path, reader, summary) -> FlightLog:
     # file order (no heap merge: ~0.4 s faster on a 60 s log); each series is sorted below
     for schema, channel, message in reader.iter_messages(log_time_order=False):
         topic = channel.topic
-        if topic == F.TOPIC_TF:
-            continue  # the same numbers as /drone/pose
-        t_ns = message.log_time
+        if topic in _SKIPPED_TOPICS:
+            continue
+        t_ns = message.log_time - start_ns  # simulation time
         t_s = t_ns / 1e9
         if channel.message_encoding == "json":
             data = json.loads(message.data)
@@ -306,6 +327,7 @@ def log_info(path: str | Path) -> dict:
         records = {m.name: dict(m.metadata) for m in scan.metadata}
         complete = False
     run = _json_record(records, F.META_RUN)
+    t0_ns = F.log_start_ns(run)  # times below are simulation time, as read_log gives them
     return {
         "path": str(path),
         "size_bytes": path.stat().st_size,
@@ -313,9 +335,10 @@ def log_info(path: str | Path) -> dict:
         "cgsim_log": run is not None,
         "format_version": run.get("format_version") if run else None,
         "message_count": int(total),
-        "start_time_s": start_ns / 1e9,
-        "end_time_s": end_ns / 1e9,
+        "start_time_s": (start_ns - t0_ns) / 1e9 if total else 0.0,
+        "end_time_s": (end_ns - t0_ns) / 1e9 if total else 0.0,
         "duration_s": (end_ns - start_ns) / 1e9,
+        "log_start_unix_ns": t0_ns or None,
         "channels": [
             {
                 "topic": ch.topic,

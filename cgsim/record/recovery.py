@@ -41,8 +41,11 @@ def recover(
 
     topics = {cid: ch.topic for cid, ch in scan.channels.items()}
     per_topic = Counter(topics.get(m.channel_id, "?") for m in scan.messages)
-    times = [m.log_time for m in scan.messages]
     names = [m.name for m in scan.metadata]
+    run = next((m for m in scan.metadata if m.name == F.META_RUN), None)
+    # log times are wall clock from the flight's start (format 3): report simulated seconds
+    t0_ns = F.log_start_ns(F.decode_json_record(dict(run.metadata)) if run else None)
+    times = [m.log_time - t0_ns for m in scan.messages]
     report = {
         "source": str(src),
         "out": str(out),

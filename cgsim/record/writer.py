@@ -1,15 +1,20 @@
 """``McapRecorder``: writes a flight to an MCAP file with Foxglove's typed channels.
 
 The file is written to ``<path>.part`` and renamed to ``<path>`` on ``close``, so a file without
-the suffix is always complete. The writer flushes (finishes the current chunk and writes it out)
-at least every ``flush_period_s`` of log time *and* of wall time, which bounds what a crash loses;
-``cgsim log recover`` salvages a ``.part`` file. See ``cgsim.record.format`` for the topic table.
+the suffix is always complete. One writer per path: ``claim`` (called by ``start`` if not before)
+takes ``<path>.lock`` (``cgsim.locks``; a second writer fails at once) and moves an unfinished
+``.part`` of an earlier run aside instead of overwriting it. The writer flushes (finishes the
+current chunk and writes it out) at least every ``flush_period_s`` of log time *and* of wall
+time, which bounds what a crash loses; ``cgsim log recover`` salvages a ``.part`` file. See
+``cgsim.record.format`` for the topic table.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import json
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,10 +27,13 @@ from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from cgsim.errors import ConfigError
+from cgsim.locks import WriterLock
 from cgsim.record import format as F
+from cgsim.record import grid_style
 from cgsim.record import wire as W
 from cgsim.record.provenance import provenance
 from cgsim.record.scan_plane import fit_scan_plane, rotation_to_quat_wxyz
+from cgsim.record.scene_entities import drone_scene, world_scene
 from cgsim.tables import Checked, setting
 from cgsim.world.grid import OccupancyMap
 
@@ -84,6 +92,25 @@ class RecorderConfig(Checked):
     0 keeps every sample. The samples are most of a log's bytes and of the recorder's time."""
     overwrite: bool = False
     """Replace an existing log at the target path."""
+    log_start_unix_ns: int | None = setting(None, ge=0)
+    """The log time of simulated t = 0, ns since the Unix epoch (``cgsim.record.format``).
+    None: the wall clock when the flight starts; a fixed value makes a log reproducible."""
+
+
+def _keep_aside(part: Path) -> Path:
+    """Rename an unfinished ``x.mcap.part`` to ``x.unfinished-<its mtime>.mcap.part`` (a free
+    name), so recovering it gives ``x.unfinished-<time>.mcap``."""
+    stamp = _dt.datetime.fromtimestamp(part.stat().st_mtime).strftime("%Y%m%d-%H%M%S")
+    base = part.name[: -len(".part")]
+    stem, dot, suffix = base.rpartition(".")
+    stem, suffix = (stem, dot + suffix) if dot and stem else (base, "")
+    for n in range(1, 1000):
+        tag = stamp if n == 1 else f"{stamp}-{n}"
+        target = part.with_name(f"{stem}.unfinished-{tag}{suffix}.part")
+        if not target.exists():
+            os.replace(part, target)
+            return target
+    raise ConfigError(f"log file {part}: no free name to keep it aside; move it away by hand")
 
 
 def _json_schema(name: str, schema: dict) -> foxglove.Schema:
@@ -158,6 +185,9 @@ class McapRecorder:
         self.config = config or RecorderConfig()
         self._writer: foxglove.mcap.MCAPWriter | None = None
         self._closed = False
+        self._lock = WriterLock(self.path, "log file")
+        self.kept_part: Path | None = None
+        """Where ``claim`` moved an earlier run's unfinished ``.part`` (None: there was none)."""
         self._grid_channels: dict[str, fc.GridChannel] = {}
         self._scan_channel: BaseChannel | None = None  # protobuf bytes (cgsim.record.wire)
         self._points_channel: fc.PointCloudChannel | None = None
@@ -166,7 +196,8 @@ class McapRecorder:
         self._last_scan_ns: int | None = None
         self._last_flush_ns = 0
         self._last_flush_wall = 0.0
-        self._end_ns = 0
+        self._t0_ns = 0  # log time of simulated t = 0 (set by start)
+        self._end_ns = 0  # latest simulation time logged, ns
         self._flown = _FlownPath(self.config.flown_spacing_m)
         self.message_count = 0
 
@@ -174,9 +205,7 @@ class McapRecorder:
     def start(self, meta: dict, world_map: OccupancyMap, obstacle_height_m: float) -> None:
         if self._writer is not None or self._closed:
             raise RuntimeError(f"{self.path}: recorder already started")
-        if self.path.exists() and not self.config.overwrite:
-            raise ConfigError(f"log file {self.path} exists (choose another path or overwrite it)")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.claim()
         cfg = self.config
         self._ctx = foxglove.Context()
         options = MCAPWriteOptions(
@@ -210,7 +239,16 @@ class McapRecorder:
         self._metrics = json_channel(F.TOPIC_METRICS, F.METRICS_SCHEMA_NAME, F.METRICS_SCHEMA)
         self._log = fc.LogChannel(F.TOPIC_LOG, context=ctx)
 
-        run = {**provenance(), **meta, "format": F.FORMAT_NAME, "format_version": F.FORMAT_VERSION}
+        # log times are wall clock from the flight's real start (Foxglove shows dates, not 1970)
+        t0 = time.time_ns() if cfg.log_start_unix_ns is None else cfg.log_start_unix_ns
+        self._t0_ns = self._last_flush_ns = t0
+        run = {
+            **provenance(),
+            **meta,
+            "format": F.FORMAT_NAME,
+            "format_version": F.FORMAT_VERSION,
+            F.RUN_LOG_START_KEY: t0,
+        }
         self._writer.write_metadata(F.META_RUN, F.encode_json_record(run))
         self._writer.write_metadata(F.META_MAP, F.encode_map(world_map, obstacle_height_m))
         self._last_flush_wall = time.monotonic()
@@ -221,10 +259,18 @@ class McapRecorder:
             world_map.resolution_m,
             world_map.origin_xy,
         )
+        # what Foxglove needs to draw the flight without cgsim: walls and a drone, sent once
+        for topic, update in (
+            (F.TOPIC_WORLD_SCENE, world_scene(t0, world_map, obstacle_height_m)),
+            (F.TOPIC_DRONE_MODEL, drone_scene(t0)),
+        ):
+            fc.SceneUpdateChannel(topic, metadata=F.LATCHED, context=ctx).log(update, log_time=t0)
+        self._after_write(t0, 2)
 
     def close(self, summary: dict) -> None:
         if self._closed or self._writer is None:
             self._closed = True
+            self._lock.release()
             return
         record = {**summary, "log_end_time_s": self._end_ns / 1e9, "messages": self.message_count}
         self._writer.write_metadata(F.META_SUMMARY, F.encode_json_record(record))
@@ -232,14 +278,46 @@ class McapRecorder:
         self._writer = None
         self._closed = True
         os.replace(self.part_path, self.path)
+        self._lock.release()
+
+    def claim(self) -> None:
+        """Become the one writer of ``path`` before the flight starts: lock it (FileBusyError if
+        another process writes it), refuse an existing log unless ``overwrite``, and keep an
+        earlier run's unfinished ``.part`` under a new name (said on stderr)."""
+        if self._lock.held:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._lock.acquire()
+        try:
+            if self.path.exists() and not self.config.overwrite:
+                raise ConfigError(
+                    f"log file {self.path} exists (choose another path or overwrite it)"
+                )
+            if self.part_path.exists():
+                self.kept_part = _keep_aside(self.part_path)
+                print(
+                    f"log: {self.part_path} was left unfinished by an earlier run; kept as "
+                    f"{self.kept_part} (salvage it with `cgsim log recover {self.kept_part}`)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+        except BaseException:
+            self._lock.release()
+            raise
+
+    def release(self) -> None:
+        """Give up the path without finishing (a flight that raised): the lock goes, a ``.part``
+        already written stays for ``cgsim log recover``. ``close`` does this itself."""
+        self._lock.release()
 
     # --- bookkeeping -----------------------------------------------------------------------
     def _time(self, t_s: float) -> int:
+        """The log time (ns, wall clock) of simulation time ``t_s``."""
         if self._writer is None:
             raise RuntimeError(f"{self.path}: recorder is not started (or already closed)")
         t_ns = F.seconds_to_ns(t_s)
         self._end_ns = max(self._end_ns, t_ns)
-        return t_ns
+        return self._t0_ns + t_ns
 
     def _after_write(self, t_ns: int, n_messages: int) -> None:
         self.message_count += n_messages
@@ -367,20 +445,29 @@ class McapRecorder:
             channel = fc.GridChannel(F.GRID_TOPIC_PREFIX + name, context=self._ctx)
             self._grid_channels[name] = channel
         h, w = values.shape
-        cell = data.itemsize
+        # each cell: its value, then its colour (Foxglove draws red/green/blue/alpha fields as is)
+        cells = np.empty((h, w), dtype=[("value", data.dtype), ("rgba", np.uint8, (4,))])
+        cells["value"] = data
+        cells["rgba"] = grid_style.grid_rgba(name, values)
+        cell = cells.dtype.itemsize
+        fields = [fm.PackedElementField(name=field, offset=0, type=dtype)] + [
+            fm.PackedElementField(name=colour, offset=data.itemsize + i, type=nt.Uint8)
+            for i, colour in enumerate(F.GRID_COLOUR_FIELDS)
+        ]
+        z_m = grid_style.layer_height_m(name)  # layers stacked just above the floor
         msg = fm.Grid(
             timestamp=_stamp(t_ns),
             frame_id=F.WORLD_FRAME,
             pose=fm.Pose(
-                position=fm.Vector3(x=float(origin_xy[0]), y=float(origin_xy[1]), z=0.0),
+                position=fm.Vector3(x=float(origin_xy[0]), y=float(origin_xy[1]), z=z_m),
                 orientation=_IDENTITY,
             ),
             column_count=w,
             cell_size=fm.Vector2(x=float(resolution_m), y=float(resolution_m)),
             row_stride=w * cell,
             cell_stride=cell,
-            fields=[fm.PackedElementField(name=field, offset=0, type=dtype)],
-            data=np.ascontiguousarray(data).tobytes(),
+            fields=fields,
+            data=cells.tobytes(),
         )
         channel.log(msg, log_time=t_ns)
         self._after_write(t_ns, 1)

@@ -50,6 +50,10 @@ class FlightRequest:
     """Extra metadata for the log (e.g. a sweep's episode key)."""
 
     def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer):
+            raise ConfigError(f"flight: seed must be an integer >= 0, got {self.seed!r}")
+        if self.seed < 0:  # numpy's generators take no negative seeds
+            raise ConfigError(f"flight: seed (--seed) must be >= 0, got {self.seed}")
         if self.episode.seed not in (EpisodeConfig.seed, self.seed):
             raise ConfigError(
                 f"flight: seed set twice (seed={self.seed}, episode.seed={self.episode.seed}); "
@@ -150,6 +154,7 @@ def fly(request: FlightRequest) -> tuple[EpisodeResult, Path | None]:
     guidance, planner_name, planner_values = make_guidance(request, world)
     recorders: list[Any] = list(request.extra_recorders)
     log_path: Path | None = None
+    mcap = None
     if request.log_path != "":
         from cgsim.record import McapRecorder
 
@@ -158,11 +163,20 @@ def fly(request: FlightRequest) -> tuple[EpisodeResult, Path | None]:
             if request.log_path
             else default_log_path(world.name, planner_name, request.seed)
         )
-        log_path.parent.mkdir(parents=True, exist_ok=True)
-        recorders.append(McapRecorder(log_path))
+        mcap = McapRecorder(log_path)
+        mcap.claim()  # one writer per log, before any physics (a second flight fails here)
+        recorders.append(mcap)
     # the recorder adds cgsim_version, git_revision, python and created_utc (record/provenance.py)
-    meta = {"planner_config": planner_values, "world_source": world.source, "family": world.family,
-            **request.meta}
+    meta = {
+        "planner_config": planner_values,
+        "world_source": world.source,
+        "family": world.family,
+        **request.meta,
+    }
     recorder = TeeRecorder(*recorders)
-    result = run_episode(world, guidance, request.episode, recorder, planner_name, meta)
+    try:
+        result = run_episode(world, guidance, request.episode, recorder, planner_name, meta)
+    finally:
+        if mcap is not None:
+            mcap.release()  # a no-op after a finished log; after an error the .part stays
     return result, log_path

@@ -18,6 +18,7 @@ from viser import uplot
 
 from cgsim.record.flight_log import PlanFrame, ScanFrame
 from cgsim.viz import scene as S
+from cgsim.viz.placement import place
 from cgsim.viz.primitives import Lines
 from cgsim.viz.server import SceneServer, ViewerConfig
 from cgsim.world.grid import OccupancyMap
@@ -51,6 +52,7 @@ class LiveViewer:
         self._lines: list[str] = []
         self._flown: list[np.ndarray] = []
         self._last: dict[str, float] = defaultdict(lambda: -np.inf)
+        self._beacon_top_m: float | None = None  # set by start (from the obstacle height)
         self.counts: dict[str, int] = defaultdict(int)
         """Calls received per method (for tests and the status line)."""
 
@@ -68,6 +70,7 @@ class LiveViewer:
     # --- Recorder ----------------------------------------------------------------------------
     def start(self, meta: dict, world_map: OccupancyMap, obstacle_height_m: float) -> None:
         self.counts["start"] += 1
+        self._beacon_top_m = S.beacon_top_m(obstacle_height_m)
         self.scene.frame_area(world_map.bounds_m, obstacle_height_m)
         self.scene.apply(
             S.world_primitives(
@@ -92,12 +95,12 @@ class LiveViewer:
             self._flown.append(pos.copy())
         if not self._due("state", 1.0 / self.config.max_fps):
             return
-        prims = S.drone_primitives(pos, quat_wxyz)
+        prims = S.drone_primitives(pos, quat_wxyz, self._beacon_top_m)
         prims.append(S.Sphere("/setpoint", np.asarray(setpoint_pos_w, float), 0.04, S.SETPOINT_RGB))
         segs = S.path_segments(S.thin_points(np.asarray(self._flown)))
         if len(segs):
             prims.append(Lines("/flown", segs, S.FLOWN_RGB, 0.02))
-        self.scene.apply(prims)
+        place(self.scene, prims)
         speed = float(np.linalg.norm(vel_w))
         x, y, z = pos
         self.status.content = (
@@ -123,7 +126,7 @@ class LiveViewer:
         self.counts["log_grid"] += 1
         if name == "true_map" or not self._due(f"grid/{name}", self.config.grid_period_s):
             return  # the true map is already drawn on the floor
-        z = S.LAYER_HEIGHT_M.get(name, 0.03)
+        z = S.layer_height_m(name)
         self.scene.apply(
             [S.flat_image(f"/grids/{name}", S.grid_rgba(name, values), resolution_m, origin_xy, z)]
         )

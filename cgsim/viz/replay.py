@@ -1,4 +1,8 @@
-"""``ReplayViewer``: a recorded flight on a timeline (slider, play/pause, speed, layers, plots)."""
+"""``ReplayViewer``: a recorded flight on a timeline (slider, play/pause, speed, layers, plots).
+
+Every plot carries a time cursor (a vertical line at the slider's time: ``cursor_plot_data``)
+and the layers have a legend of their colours; play advances the slider, which redraws the scene.
+"""
 
 from __future__ import annotations
 
@@ -10,11 +14,53 @@ from viser import uplot
 
 from cgsim.errors import ConfigError
 from cgsim.record.flight_log import FlightLog
+from cgsim.viz.placement import place
 from cgsim.viz.scene import DEFAULT_LAYERS, LAYERS, log_world_primitives
 from cgsim.viz.server import SceneServer, ViewerConfig
 
 SPEEDS = ("0.25", "0.5", "1", "2", "4", "8")
-_PLOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
+_PLOT_COLOURS = ("#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9")  # Okabe-Ito
+CURSOR_COLOUR = "#000000"
+
+LEGEND = "  \n".join(  # two spaces before a newline: a Markdown line break
+    [
+        "**legend**",
+        "drone: yellow rear and vermillion front rotors, a yellow beacon above it",
+        "setpoint (the controller's target): magenta ball",
+        "flown path: blue",
+        "scan hits: red points",
+        "plan: green mean path, orange executed segment, samples from blue (light) to red "
+        "(heavy importance weight)",
+        "context: white observed free, red observed occupied",
+        "predicted: P(occupied) from blue (0) to red (1)",
+        "walls: grey boxes; the map's boundary walls see-through",
+    ]
+)
+
+
+def cursor_plot_data(
+    t_s: np.ndarray, values: np.ndarray, t_cursor_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, cursor, series) for a uPlot with a vertical time cursor at ``t_cursor_s``.
+
+    Four samples at the cursor's time are inserted into the x axis; the series passes through
+    them at its interpolated value (its line is unchanged) and so does the cursor series, but for
+    the middle two, which are the series' minimum and maximum: a vertical line. Elsewhere the
+    cursor lies under the series (drawn after it, thicker), as uPlot has no gaps without nulls.
+    """
+    t = np.asarray(t_s, dtype=float)
+    v = np.nan_to_num(np.asarray(values, dtype=float), nan=0.0)  # NaN breaks uPlot's ranges
+    if len(t) == 0:
+        return t, v.copy(), v
+    tc = float(np.clip(t_cursor_s, t[0], t[-1]))
+    k = int(np.searchsorted(t, tc, side="right"))
+    at = float(np.interp(tc, t, v))
+    lo, hi = float(v.min()), float(v.max())
+    x = np.concatenate([t[:k], [tc] * 4, t[k:]])
+    series = np.concatenate([v[:k], [at] * 4, v[k:]])
+    cursor = series.copy()
+    cursor[k + 1 : k + 3] = (lo, hi)
+    return x, cursor, series
 
 
 @dataclass
@@ -53,6 +99,7 @@ class ReplayViewer:
         self.scene.apply(log_world_primitives(log))
         self.t0, self.t1 = log.start_time_s, max(log.end_time_s, log.start_time_s + 1e-3)
         self._shown: dict[str, object] = {}  # layer -> key of what is drawn
+        self._cursor_t: float | None = None  # where the plots' cursors were last drawn
         self._names: dict[str, list[str]] = {}  # layer -> scene names drawn
         self._lock = threading.RLock()
         self._playing = self.config.autoplay
@@ -88,6 +135,7 @@ class ReplayViewer:
                 box = gui.add_checkbox(name, initial_value=name in self.config.layers)
                 box.on_update(lambda _: self.show(self.slider.value))
                 self.checkboxes[name] = box
+            self.legend = gui.add_markdown(LEGEND)
         self.plots = {}
         with gui.add_folder("metrics"):
             for i, (name, (t, v)) in enumerate(
@@ -95,10 +143,11 @@ class ReplayViewer:
             ):
                 colour = _PLOT_COLOURS[i % len(_PLOT_COLOURS)]
                 self.plots[name] = gui.add_uplot(
-                    data=(t, np.nan_to_num(v, nan=0.0)),
+                    data=cursor_plot_data(t, v, self.t0),
                     series=(
                         uplot.Series(label="t (s)"),
-                        uplot.Series(label=name, stroke=colour, width=2),
+                        uplot.Series(label="now", stroke=CURSOR_COLOUR, width=1),
+                        uplot.Series(label=name, stroke=colour, width=2.5),  # drawn on top
                     ),
                     title=name,
                     scales={"x": uplot.Scale(time=False)},  # seconds, not dates
@@ -143,10 +192,20 @@ class ReplayViewer:
                 stale = set(self._names.get(name, [])) - {p.name for p in prims}
                 for node in stale:
                     self.scene.remove(node)
-                self.scene.apply(prims)
+                place(self.scene, prims)
                 self._names[name] = [p.name for p in prims]
                 self._shown[name] = key
+            self._move_cursors(t_s)
             self.status.content = self.status_text(t_s)
+
+    def _move_cursors(self, t_s: float) -> None:
+        """Redraw each plot's time cursor (skipped while it moved less than a pixel's worth)."""
+        if self._cursor_t is not None and abs(t_s - self._cursor_t) < (self.t1 - self.t0) / 500:
+            return
+        self._cursor_t = t_s
+        for name, plot in self.plots.items():
+            t, v = self.log.metrics[name]
+            plot.data = cursor_plot_data(t, v, t_s)
 
     def _clear(self, layer: str) -> None:
         for node in self._names.pop(layer, []):

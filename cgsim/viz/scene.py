@@ -1,8 +1,11 @@
 """Pure conversions of worlds and flight-log frames into scene primitives (no server needed).
 
 Obstacles are the same boxes the MJCF gets (``cgsim.world.extrude.extrude_boxes``), merged into
-one mesh so that thousands of boxes cost one scene node. Map layers lie flat just above the floor:
-the true map at 3 mm, the context at 10 mm, the prediction at 20 mm.
+one mesh so that thousands of boxes cost one scene node; the boundary walls the simulator stands
+around the map are drawn see-through. Map layers lie flat just above the floor (the heights and
+colours of ``cgsim.record.grid_style``, shared with the logs). The drone is drawn five times its
+size (the model of ``cgsim.record.scene_entities``, as in the logs) under a beacon that rises
+above the obstacles, so that walls never hide where it is.
 """
 
 from __future__ import annotations
@@ -11,7 +14,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from cgsim.record import scene_entities as E
 from cgsim.record.flight_log import FlightLog, PlanFrame, ScanFrame, index_at
+from cgsim.record.grid_style import grid_rgba, layer_height_m
 from cgsim.viz.primitives import Box, Frame, Image, Lines, Mesh, Points, Primitive, Rgb, Sphere
 from cgsim.world.extrude import OBSTACLE_RGBA, BoxSet, extrude_boxes
 from cgsim.world.grid import OccupancyMap
@@ -33,7 +38,10 @@ EXECUTED_RGB = (255, 153, 0)
 FLOWN_RGB = (51, 102, 255)
 HIT_RGB = (255, 40, 40)
 SETPOINT_RGB = (255, 0, 255)
-LAYER_HEIGHT_M = {"true_map": 0.003, "context": 0.010, "predicted": 0.020}
+BEACON_RGB = (240, 228, 66)  # the drone's rear rotors' yellow: nothing else in a scene is yellow
+BEACON_ABOVE_M = 0.6
+"""The beacon's top stands this far above the obstacles."""
+BEACON_RADIUS_M = 0.3
 
 # a unit cube's 8 corners (x, y, z signs) and its 12 outward-facing triangles
 _CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
@@ -65,29 +73,35 @@ def boxes_mesh(boxes: BoxSet) -> tuple[np.ndarray, np.ndarray]:
     return verts.reshape(-1, 3).astype(np.float32), faces.reshape(-1, 3)
 
 
+def oriented_boxes_mesh(
+    center: np.ndarray, size: np.ndarray, yaw_rad: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One triangle mesh of boxes turned about z: vertices (8N, 3) float32, faces (12N, 3)."""
+    center, half = np.asarray(center, float), np.asarray(size, float) / 2
+    c, s = np.cos(yaw_rad)[:, None], np.sin(yaw_rad)[:, None]
+    local = half[:, None, :] * _CORNERS[None]  # (N, 8, 3)
+    x, y = local[..., 0], local[..., 1]
+    rotated = np.stack([c * x - s * y, s * x + c * y, local[..., 2]], axis=-1)
+    verts = center[:, None, :] + rotated
+    faces = _CUBE_FACES[None] + 8 * np.arange(len(center), dtype=np.int32)[:, None, None]
+    return verts.reshape(-1, 3).astype(np.float32), faces.reshape(-1, 3)
+
+
+def _rgb_of(rgba: E.Rgba) -> Rgb:
+    r, g, b = (int(round(255 * v)) for v in rgba[:3])
+    return r, g, b
+
+
+def boxes_primitive(name: str, boxes: E.Boxes) -> Mesh:
+    verts, faces = oriented_boxes_mesh(boxes.center, boxes.size, boxes.yaw_rad)
+    return Mesh(name, verts, faces, _rgb_of(boxes.colour), opacity=boxes.colour[3])
+
+
 def map_rgb(occupied: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 picture of a map: free light, occupied a dark shade of the obstacles."""
     dark = np.array(OBSTACLE_RGB, dtype=np.uint8) // 2
     out = np.full((*occupied.shape, 3), 242, dtype=np.uint8)
     out[occupied] = dark
-    return out
-
-
-def grid_rgba(name: str, values: np.ndarray) -> np.ndarray:
-    """(H, W, 4) uint8 for a map layer: ternary context (-1/0/1) or probabilities in [0, 1]."""
-    values = np.asarray(values)
-    out = np.zeros((*values.shape, 4), dtype=np.uint8)
-    if np.issubdtype(values.dtype, np.integer):
-        out[values == 0] = (255, 255, 255, 90)  # observed free
-        out[values > 0] = (200, 40, 40, 220)  # observed occupied; unknown stays transparent
-        if name == "true_map":
-            out[values == 0, 3] = 0
-        return out
-    p = np.clip(np.nan_to_num(values.astype(float), nan=0.0), 0.0, 1.0)
-    out[..., 0] = np.round(255 * p)
-    out[..., 1] = 60
-    out[..., 2] = np.round(255 * (1 - p))
-    out[..., 3] = np.round(40 + 160 * p)
     return out
 
 
@@ -107,7 +121,7 @@ def world_primitives(
     altitude_m: float = 1.0,
     boxes: BoxSet | None = None,
 ) -> list[Primitive]:
-    """Obstacles (one mesh), floor, the 2D map on the floor, start and goal markers."""
+    """Obstacles (one mesh), boundary walls, floor, the 2D map on the floor, start and goal."""
     boxes = boxes if boxes is not None else extrude_boxes(world_map, obstacle_height_m)
     x0, y0, x1, y1 = world_map.bounds_m
     prims: list[Primitive] = [
@@ -122,12 +136,15 @@ def world_primitives(
             map_rgb(world_map.occupied),
             world_map.resolution_m,
             world_map.origin_xy,
-            LAYER_HEIGHT_M["true_map"],
+            layer_height_m("true_map"),
         ),
     ]
     if len(boxes):
         verts, faces = boxes_mesh(boxes)
         prims.append(Mesh("/world/obstacles", verts, faces, OBSTACLE_RGB))
+    prims.append(
+        boxes_primitive("/world/walls", E.boundary_wall_boxes(world_map, obstacle_height_m))
+    )
     for name, xy, rgb in (("start", start_xy, START_RGB), ("goal", goal_xy, GOAL_RGB)):
         if xy is not None:
             prims.append(Sphere(f"/world/{name}", np.array([xy[0], xy[1], altitude_m]), 0.15, rgb))
@@ -192,12 +209,37 @@ def scan_primitives(scan: ScanFrame, name: str = "/scan") -> list[Primitive]:
     return [Points(f"{name}/hits", scan.end_points_w[scan.hit], HIT_RGB, 0.06)]
 
 
-def drone_primitives(pos_w: np.ndarray, quat_wxyz: np.ndarray) -> list[Primitive]:
-    """Body axes at the drone's pose; ``/drone/body`` is placed relative to that frame."""
+_DRONE_PARTS = ("frame", "front", "rear")  # the boxes of E.drone_model_boxes, by colour
+
+
+def drone_model_primitives(scale: float = E.DRONE_MODEL_SCALE) -> list[Primitive]:
+    """The drone model (the logs' model) in the body frame, placed under the ``/drone`` frame."""
+    parts = E.drone_model_boxes(scale)
     return [
-        Frame("/drone", np.asarray(pos_w, float), np.asarray(quat_wxyz, float), 0.25),
-        Box("/drone/body", np.zeros(3), np.array([0.12, 0.12, 0.03]), (30, 30, 30)),
+        boxes_primitive(f"/drone/{name}", boxes)
+        for name, boxes in zip(_DRONE_PARTS, parts, strict=True)
     ]
+
+
+def drone_primitives(
+    pos_w: np.ndarray, quat_wxyz: np.ndarray, beacon_top_m: float | None = None
+) -> list[Primitive]:
+    """The drone at its pose: body axes (``/drone``), the model relative to them and, with
+    ``beacon_top_m``, a vertical beacon from the drone up to that height (world frame)."""
+    pos = np.asarray(pos_w, float)
+    prims: list[Primitive] = [Frame("/drone", pos, np.asarray(quat_wxyz, float), 0.25)]
+    prims += drone_model_primitives()
+    if beacon_top_m is not None and beacon_top_m > pos[2]:
+        # in a frame of its own at the drone (upright whatever the drone's attitude)
+        up = np.array([0.0, 0.0, beacon_top_m - pos[2]])
+        prims.append(Frame("/beacon", pos, np.array([1.0, 0.0, 0.0, 0.0]), 0.001))
+        prims.append(Lines("/beacon/pole", np.array([[np.zeros(3), up]]), BEACON_RGB, 0.04))
+        prims.append(Sphere("/beacon/top", up, BEACON_RADIUS_M, BEACON_RGB))
+    return prims
+
+
+def beacon_top_m(obstacle_height_m: float) -> float:
+    return obstacle_height_m + BEACON_ABOVE_M
 
 
 def thin_points(path_w: np.ndarray, max_points: int = 1000) -> np.ndarray:
@@ -217,7 +259,7 @@ def _drone_layer(log: FlightLog, t_s: float):
     if i < 0:
         return None, []
     s = log.states
-    prims = drone_primitives(s.pos_w[i], s.quat_wxyz[i])
+    prims = drone_primitives(s.pos_w[i], s.quat_wxyz[i], beacon_top_m(log.obstacle_height_m))
     if np.all(np.isfinite(s.setpoint_pos_w[i])):
         prims.append(Sphere("/setpoint", s.setpoint_pos_w[i], 0.04, SETPOINT_RGB))
     return i, prims
@@ -246,7 +288,7 @@ def _grid_layer(name: str) -> LayerFn:
         if i < 0:
             return None, []
         g = frames[i]
-        z = LAYER_HEIGHT_M.get(name, 0.03)
+        z = layer_height_m(name)
         return i, [
             flat_image(f"/grids/{name}", grid_rgba(name, g.values), g.resolution_m, g.origin_xy, z)
         ]

@@ -2,13 +2,17 @@
 
 viser prints a banner even with ``verbose=False`` and silently moves to the next port when the
 requested one is busy, so the banner is swallowed and the real port is read back (port 0 asks
-for any free port).
+for any free port). A host it cannot bind makes viser try 1000 ports and then wait forever for
+a server that never started (and a busy port near 65535 crashes its server thread the same
+way), so the host and a free port are found here first, and the start is given a deadline.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
+import socket
 import threading
 import time
 from dataclasses import dataclass
@@ -34,6 +38,101 @@ class ViewerConfig:
             raise ConfigError(f"viewer: port must be in 0..65535, got {self.port}")
 
 
+RESOLVE_TIMEOUT_S = 5.0
+"""Longest wait for the host name to resolve (a name server that does not answer)."""
+START_TIMEOUT_S = 20.0
+"""Longest wait for viser to report its server listening (seconds on a loaded machine)."""
+PORT_TRIES = 1000
+"""Ports tried upwards from a busy one (viser's own count)."""
+_HOST_HINT = "give an address of this machine (127.0.0.1: this machine only; 0.0.0.0: all)"
+
+
+def _resolve(host: str) -> list[tuple]:
+    """getaddrinfo for a passive TCP socket on ``host``, in a thread so it cannot block forever."""
+    found: list = []
+
+    def lookup() -> None:
+        try:
+            found.append(
+                socket.getaddrinfo(
+                    host or None, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+                )
+            )
+        except (OSError, UnicodeError) as exc:  # gaierror is an OSError
+            found.append(exc)
+
+    worker = threading.Thread(target=lookup, name="viewer-resolve", daemon=True)
+    worker.start()
+    worker.join(RESOLVE_TIMEOUT_S)
+    if not found:
+        raise ConfigError(
+            f"viewer: host {host!r} did not resolve within {RESOLVE_TIMEOUT_S:g} s; {_HOST_HINT}"
+        )
+    if isinstance(found[0], Exception):
+        raise ConfigError(f"viewer: host {host!r} does not resolve ({found[0]}); {_HOST_HINT}")
+    return found[0]
+
+
+def bindable_port(host: str, port: int) -> int:
+    """The port a viewer on ``host`` will get: ``port`` or, if busy, the next free one (as viser
+    does), 0 staying 0 (any). Raises ConfigError at once if ``host`` is not an address of this
+    machine or no port from ``port`` up is free. Only local binds are tried; nothing is sent.
+
+    Like asyncio's ``create_server``, an address this machine does not have is skipped, and at
+    least one must bind."""
+    missing = []
+    for family, kind, proto, _, address in _resolve(host):
+        for candidate in [0] if port == 0 else range(port, min(port + PORT_TRIES, 65536)):
+            with socket.socket(family, kind, proto) as sock:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as asyncio does
+                try:
+                    sock.bind((address[0], candidate, *address[2:]))
+                    return candidate
+                except OSError as exc:
+                    if exc.errno == errno.EADDRINUSE:
+                        continue
+                    if exc.errno == errno.EADDRNOTAVAIL:
+                        missing.append(address[0])
+                        break
+                    raise ConfigError(
+                        f"viewer: cannot listen on host {host!r} ({address[0]}) port "
+                        f"{candidate}: {exc.strerror or exc}; {_HOST_HINT}"
+                    ) from None
+        else:
+            raise ConfigError(
+                f"viewer: no free port on {host} from {port} to {candidate}; "
+                "try --port 0 for any free port"
+            )
+    named = "" if missing == [host] else f" ({', '.join(missing) or 'no address'})"
+    raise ConfigError(
+        f"viewer: host {host!r}{named} is not an address of this machine; {_HOST_HINT}"
+    )
+
+
+def _start_viser(host: str, port: int) -> viser.ViserServer:
+    """A started ViserServer, or ConfigError if it does not come up within START_TIMEOUT_S."""
+    started: list = []
+
+    def start() -> None:
+        try:
+            started.append(viser.ViserServer(host=host, port=port, verbose=False))
+        except Exception as exc:  # handed to the caller below
+            started.append(exc)
+
+    worker = threading.Thread(target=start, name="viewer-start", daemon=True)
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's banner
+        worker.start()
+        worker.join(START_TIMEOUT_S)
+    if not started:
+        raise ConfigError(
+            f"viewer: no server listening on {host}:{port} after {START_TIMEOUT_S:g} s "
+            "(ports busy from there on?); try --port 0 for any free port"
+        )
+    if isinstance(started[0], Exception):
+        raise ConfigError(f"viewer: cannot start on {host}:{port}: {started[0]}") from started[0]
+    return started[0]
+
+
 def _rgb(c: Rgb | np.ndarray) -> Rgb | np.ndarray:
     if isinstance(c, tuple):
         r, g, b = c
@@ -46,10 +145,8 @@ class SceneServer:
 
     def __init__(self, config: ViewerConfig | None = None):
         self.config = config or ViewerConfig()
-        with contextlib.redirect_stdout(io.StringIO()):  # viser's banner
-            self.server = viser.ViserServer(
-                host=self.config.host, port=self.config.port, verbose=False
-            )
+        port = bindable_port(self.config.host, self.config.port)
+        self.server = _start_viser(self.config.host, port)
         self.server.scene.set_up_direction("+z")
         self.handles: dict[str, viser.SceneNodeHandle] = {}
         self.lock = threading.Lock()
@@ -61,6 +158,8 @@ class SceneServer:
     @property
     def url(self) -> str:
         host = "127.0.0.1" if self.config.host in ("0.0.0.0", "") else self.config.host
+        if ":" in host:  # an IPv6 literal
+            host = f"[{host}]"
         return f"http://{host}:{self.port}"
 
     def frame_area(

@@ -3,17 +3,25 @@ builder of worlds (presets, studies, ``cgsim fly`` on a map file, the predictor'
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import math
 from pathlib import Path
+from typing import Any
 
-from cgsim.errors import ConfigError, MapFormatError
+from cgsim.errors import ConfigError, MapFormatError, WorldError
 from cgsim.paths import shared_maps_dir
+from cgsim.world.extrude import check_box_budget
 from cgsim.world.formats import load_map
-from cgsim.world.generators import generate
+from cgsim.world.generators import PARAMS_BY_KIND, generate
 from cgsim.world.grid import OccupancyMap
 from cgsim.world.ops import crop, default_time_limit_s, resample
 from cgsim.world.schema import SHARED_PREFIX, MapSpec, WorldSpec
 from cgsim.world.spec import World
+
+MAX_MAP_CELLS = 25_000_000
+"""Most cells a built map may have (5000 x 5000): a generator or a resample asked for more is
+refused before it allocates (a typo such as ``resolution_m = 1e-6`` asks for terabytes)."""
 
 
 def resolve_map_file(ref: str, source: str = "") -> Path:
@@ -43,6 +51,7 @@ def read_map(spec: MapSpec, source: str = "") -> OccupancyMap:
         params = dict(spec.params)
         if spec.resolution_m is not None:
             params["resolution_m"] = spec.resolution_m
+        _check_generated_size(spec.generator, params, where)
         try:
             return generate(spec.generator, spec.seed, **params)
         except ConfigError as exc:
@@ -61,7 +70,55 @@ def read_map(spec: MapSpec, source: str = "") -> OccupancyMap:
 def build_map(spec: MapSpec, source: str = "") -> OccupancyMap:
     """The map ``spec`` describes: :func:`read_map`, then resampled if ``resample_m`` says so."""
     m = read_map(spec, source)
-    return m if spec.resample_m is None else resample(m, spec.resample_m)
+    if spec.resample_m is None:
+        return m
+    scale = m.resolution_m / spec.resample_m
+    cells = math.ceil(m.shape[0] * scale) * math.ceil(m.shape[1] * scale)
+    if cells > MAX_MAP_CELLS:
+        where = f"{source}: " if source else ""
+        raise ConfigError(
+            f"{where}field 'map.resample_m' = {spec.resample_m!r}: resampling the "
+            f"{m.shape[1]} x {m.shape[0]} map of {m.resolution_m:g} m cells would make "
+            f"{_count(cells)} cells, more than {MAX_MAP_CELLS:,}; resample to coarser cells"
+        )
+    return resample(m, spec.resample_m)
+
+
+def _count(n: float) -> str:
+    return f"{n:,.0f}" if n < 1e12 else f"{n:.1e}"
+
+
+def _positive(value: Any) -> float | None:
+    """A finite number > 0 as a float, else None (bools and text are not numbers here)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:  # an integer past the floats: surely too large
+        return math.inf
+    return number if math.isfinite(number) and number > 0 else None
+
+
+def _check_generated_size(kind: str, params: dict[str, Any], where: str) -> None:
+    """Refuse generator parameters whose map would exceed MAX_MAP_CELLS, before generating.
+    Values of the wrong type are left to the generator's own checks, which name the field."""
+    cls = PARAMS_BY_KIND.get(kind)
+    if cls is None:
+        return
+    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    values = {**defaults, **params}
+    if values.get("size_y_m") is None:
+        values["size_y_m"] = values.get("size_m")
+    res, size_x, size_y = (_positive(values.get(k)) for k in ("resolution_m", "size_m", "size_y_m"))
+    if res is None or size_x is None or size_y is None:
+        return
+    cells = (size_x / res) * (size_y / res)
+    if cells > MAX_MAP_CELLS:
+        raise ConfigError(
+            f"{where}[map]: generator {kind!r} with size {size_x:g} x {size_y:g} m at "
+            f"resolution_m = {res:g} would make {_count(cells)} cells, more than "
+            f"{MAX_MAP_CELLS:,}; use coarser cells or a smaller size_m"
+        )
 
 
 def build_world(spec: WorldSpec) -> World:
@@ -72,9 +129,14 @@ def build_world(spec: WorldSpec) -> World:
     source = spec.source
     if spec.map.file is not None and not source:
         source = spec.map.file
+    world_map = build_map(spec.map, spec.source)
+    try:
+        check_box_budget(world_map)  # refuse before anyone partitions or compiles it
+    except WorldError as exc:
+        raise WorldError(f"{spec.source}: {exc}" if spec.source else str(exc)) from None
     return World(
         name=spec.name,
-        map=build_map(spec.map, spec.source),
+        map=world_map,
         start_xy=start,
         goal_xy=goal,
         obstacle_height_m=spec.obstacle_height_m,

@@ -3,6 +3,7 @@
 :func:`extrude_boxes` covers the occupied cells with axis-aligned, non-overlapping boxes whose
 union is exactly the occupied set, using the minimum rectangle partition of
 :mod:`cgsim.world.rectangles` (fewer boxes make MuJoCo stepping and ray casts faster).
+:func:`check_box_budget` refuses a map whose boxes would be too many before any of that work.
 """
 
 from __future__ import annotations
@@ -11,8 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cgsim.errors import WorldError
 from cgsim.world.grid import OccupancyMap
-from cgsim.world.rectangles import greedy_row_merge, min_rectangle_partition
+from cgsim.world.rectangles import (
+    greedy_row_merge,
+    min_rectangle_partition,
+    partition_lower_bound,
+)
 from cgsim.world.spec import World
 
 FLOOR_GEOM_GROUP = 0
@@ -26,6 +32,12 @@ GOAL_MARKER_NAME = "goal_marker"
 BOUNDARY_WALL_NAMES = ("boundary_south", "boundary_north", "boundary_west", "boundary_east")
 BOUNDARY_WALL_THICKNESS_M = 0.1
 OBSTACLE_RGBA = "0.55 0.57 0.62 1"
+MAX_BOXES = 20_000
+"""Most obstacle boxes a world may have. MuJoCo's compile time grows faster than the count
+(measured: 7k boxes 0.19 s, 16k boxes 0.69 s; a 1000x1000 map with 30 % random clutter, 180k
+boxes, sat in compile for minutes) and every scan casts against every box (4000 boxes: 31 ms
+per 360-beam scan): past this a flight is impractical. The largest shipped map, Berlin at
+1024x1024 cells, needs 5,693."""
 
 __all__ = [
     "BOUNDARY_WALL_NAMES",
@@ -35,8 +47,10 @@ __all__ = [
     "MARKER_GEOM_GROUP",
     "OBSTACLE_GEOM_GROUP",
     "START_MARKER_NAME",
+    "MAX_BOXES",
     "BoxSet",
     "boxes_from_cells",
+    "check_box_budget",
     "extrude_boxes",
     "greedy_row_merge",
     "world_geoms_xml",
@@ -58,10 +72,39 @@ class BoxSet:
         return int(self.cells.shape[0])
 
 
-def extrude_boxes(map: OccupancyMap, height_m: float) -> BoxSet:  # noqa: A002 - public API name
-    """Boxes of height ``height_m`` standing on z = 0 whose union is exactly the occupied cells."""
+def extrude_boxes(
+    map: OccupancyMap,  # noqa: A002 - public API name
+    height_m: float,
+    max_boxes: int = MAX_BOXES,
+) -> BoxSet:
+    """Boxes of height ``height_m`` standing on z = 0 whose union is exactly the occupied cells.
+
+    Raises WorldError when more than ``max_boxes`` are needed (judged from the map first, so a
+    hopeless map is refused before the partition)."""
+    check_box_budget(map, max_boxes)
     cells = min_rectangle_partition(map.occupied)
+    if len(cells) > max_boxes:
+        raise WorldError(_too_many_boxes(map, f"{len(cells):,}", max_boxes))
     return boxes_from_cells(map, cells, height_m)
+
+
+def check_box_budget(map: OccupancyMap, max_boxes: int = MAX_BOXES) -> None:  # noqa: A002
+    """Raise WorldError if ``map`` surely needs more than ``max_boxes`` boxes (a linear-time
+    lower bound on the count, milliseconds even for 2000x2000 cells)."""
+    at_least = partition_lower_bound(map.occupied)
+    if at_least > max_boxes:
+        raise WorldError(_too_many_boxes(map, f"at least {at_least:,}", max_boxes))
+
+
+def _too_many_boxes(map: OccupancyMap, count: str, max_boxes: int) -> str:  # noqa: A002
+    h, w = map.shape
+    return (
+        f"map {map.name or 'without a name'!r} ({w} x {h} cells of {map.resolution_m:g} m, "
+        f"{int(map.occupied.sum()):,} occupied) needs {count} obstacle boxes, more than the "
+        f"limit of {max_boxes:,} that MuJoCo compiles and ray-casts in reasonable time: "
+        "resample it to coarser cells or crop it (fields map.resample_m and map.crop of a "
+        "world TOML)"
+    )
 
 
 def boxes_from_cells(map: OccupancyMap, cells: np.ndarray, height_m: float) -> BoxSet:  # noqa: A002

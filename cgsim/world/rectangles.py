@@ -8,6 +8,7 @@ from every concave corner still unresolved until the cut meets the boundary or a
 Every face is then a rectangle, and the count is the minimum possible.
 
 :func:`greedy_row_merge` is the plain baseline: runs of each row, stacked while identical.
+:func:`partition_lower_bound` bounds the count from below without partitioning.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from collections import deque
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
+from scipy.sparse.csgraph import connected_components, maximum_flow
 
 
 def greedy_row_merge(occupied: np.ndarray) -> np.ndarray:
@@ -50,6 +51,46 @@ def _runs_2d(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return r0, c0, c1
 
 
+CROSSING_CHUNK = 1 << 20
+"""Horizontal-chord cells expanded at a time when looking for crossings (bounds the memory)."""
+
+
+def _chord_crossings(h_chords: np.ndarray, v_chords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j) of horizontal chord i and vertical chord j that share a point.
+
+    Vertical chords of one column are disjoint, so each grid point a horizontal chord passes
+    lies on at most one of them: a sorted lookup per point, O(total chord length), instead of
+    the dense (n_h, n_v) table, which took gigabytes on large cluttered maps.
+    """
+    if len(h_chords) == 0 or len(v_chords) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    rows = int(max(h_chords[:, 0].max(), v_chords[:, 2].max())) + 2
+    v_key = v_chords[:, 0] * rows + v_chords[:, 1]  # (column, first row): unique per chord
+    order = np.argsort(v_key, kind="stable")
+    v_key = v_key[order]
+    lengths = h_chords[:, 2] - h_chords[:, 1] + 1  # grid points on each horizontal chord
+    ends = np.cumsum(lengths)
+    out_h, out_v = [], []
+    first = 0
+    while first < len(h_chords):
+        # a run of chords whose points fit in one chunk (always at least one chord)
+        last = max(
+            int(np.searchsorted(ends, ends[first] - lengths[first] + CROSSING_CHUNK)), first + 1
+        )
+        idx = np.repeat(np.arange(first, last), lengths[first:last])  # chord of each point
+        pos = ends[first] - lengths[first] + np.arange(len(idx))  # running point number
+        x = h_chords[idx, 1] + pos - (ends[idx] - lengths[idx])
+        y = h_chords[idx, 0]
+        k = np.searchsorted(v_key, x * rows + y, side="right") - 1
+        ok = k >= 0
+        j = order[np.maximum(k, 0)]
+        ok &= (v_chords[j, 0] == x) & (v_chords[j, 2] >= y)  # same column, chord reaches row y
+        out_h.append(idx[ok])
+        out_v.append(j[ok])
+        first = last
+    return np.concatenate(out_h), np.concatenate(out_v)
+
+
 def _max_independent_chords(
     h_chords: np.ndarray, v_chords: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -59,18 +100,12 @@ def _max_independent_chords(
     """
     nh, nv = len(h_chords), len(v_chords)
     keep_h, keep_v = np.ones(nh, dtype=bool), np.ones(nv, dtype=bool)
-    if nh == 0 or nv == 0:
+    a, b = _chord_crossings(h_chords, v_chords)
+    if len(a) == 0:
         return keep_h, keep_v
-    hy, hx0, hx1 = (h_chords[:, i, None] for i in range(3))
-    vx, vy0, vy1 = (v_chords[None, :, i] for i in range(3))
-    cross = (hx0 <= vx) & (vx <= hx1) & (vy0 <= hy) & (hy <= vy1)  # (nh, nv)
-    if not cross.any():
-        return keep_h, keep_v
-    graph = csr_matrix(cross)
-    match_h = maximum_bipartite_matching(graph, perm_type="column")  # h -> v or -1
-    match_v = np.full(nv, -1, dtype=np.int64)
+    graph = csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(nh, nv))
+    match_h, match_v = _max_bipartite_matching(a, b, nh, nv)
     matched = match_h >= 0
-    match_v[match_h[matched]] = np.flatnonzero(matched)
     # Koenig: Z = vertices reachable from free h-chords by alternating paths; the minimum vertex
     # cover is (H \ Z) + (V & Z), so the maximum independent set is (H & Z) + (V \ Z)
     seen_h, seen_v = ~matched, np.zeros(nv, dtype=bool)
@@ -86,6 +121,51 @@ def _max_independent_chords(
                     seen_h[k] = True
                     queue.append(k)
     return seen_h, ~seen_v
+
+
+def _max_bipartite_matching(
+    a: np.ndarray, b: np.ndarray, na: int, nb: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """A maximum matching of the bipartite graph with edges (a[k], b[k]): partner per vertex or -1.
+
+    Solved as a unit-capacity maximum flow (Dinic, i.e. Hopcroft-Karp's bound). scipy's
+    ``maximum_bipartite_matching`` is not used: its search revisits dead ends, exponential on
+    layered graphs, and took a minute on the chord graph of the 1024x1024 Berlin map.
+    """
+    n = na + nb + 2
+    source, sink = 0, n - 1
+    tail = np.concatenate([np.full(na, source), 1 + a, 1 + na + np.arange(nb)])
+    head = np.concatenate([1 + np.arange(na), 1 + na + b, np.full(nb, sink)])
+    capacity = csr_matrix((np.ones(len(tail), dtype=np.int32), (tail, head)), shape=(n, n))
+    flow = maximum_flow(capacity, source, sink, method="dinic").flow.tocoo()
+    used = (
+        (flow.data > 0) & (flow.row >= 1) & (flow.row <= na) & (flow.col > na) & (flow.col < sink)
+    )
+    match_a = np.full(na, -1, dtype=np.int64)
+    match_b = np.full(nb, -1, dtype=np.int64)
+    match_a[flow.row[used] - 1] = flow.col[used] - 1 - na
+    match_b[flow.col[used] - 1 - na] = flow.row[used] - 1
+    return match_a, match_b
+
+
+def partition_lower_bound(occupied: np.ndarray) -> int:
+    """A lower bound on :func:`min_rectangle_partition`'s box count, from counts alone.
+
+    A rectilinear polygon with N concave corners and H holes needs N - L - H + 1 rectangles,
+    L <= N / 2 being its most non-crossing good chords; summed over the C pieces of the map
+    (4-connected; free space 8-connected) that is at least N / 2 - H + C. Linear time, a few
+    array passes: it lets a caller refuse a map before the partition and the MuJoCo compile.
+    """
+    occ = np.asarray(occupied, dtype=bool)
+    if not occ.any():
+        return 0
+    p = np.pad(occ, 1)
+    corners = p[:-1, :-1].astype(np.int8) + p[:-1, 1:] + p[1:, :-1] + p[1:, 1:]
+    n_concave = int(np.count_nonzero(corners == 3))
+    _, n_pieces = ndimage.label(occ)  # 4-connected
+    _, n_free = ndimage.label(~p, structure=np.ones((3, 3), dtype=bool))  # 8-connected
+    n_holes = n_free - 1  # every free region but the one around the map
+    return max(n_concave // 2 + (n_concave % 2) - n_holes + n_pieces, 1)
 
 
 def min_rectangle_partition(occupied: np.ndarray) -> np.ndarray:

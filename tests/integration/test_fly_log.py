@@ -48,6 +48,8 @@ def test_schema_names_are_foxglove(flight):
         "/plan": "foxglove.SceneUpdate",
         "/metrics": "cgsim.Metrics",
         "/log": "foxglove.Log",
+        "/world/obstacles": "foxglove.SceneUpdate",
+        "/drone/model": "foxglove.SceneUpdate",
     }
 
 
@@ -143,8 +145,9 @@ def test_sigkilled_fly_recovers_with_at_most_one_second_lost(tmp_path):
     assert part.exists() and not path.exists()
     report = recover(part)
     log = read_log(report["out"])
-    # flushes every 0.5 s of log time: measured 0.0 s behind the last progress line (3 runs)
-    assert report["last_log_time_s"] >= last_t - 1.0
+    # flushes every 0.5 s of log time: measured 0.0 s behind the last progress line (3 runs);
+    # the first message is at the flight's t = 0 (log times are wall clock: compare differences)
+    assert report["last_log_time_s"] - report["first_log_time_s"] >= last_t - 1.0
     assert log.states.t_s[-1] >= last_t - 1.0
     assert len(log.plans) >= (last_t - 1.0) * 10  # replans at 10 Hz
     assert log.meta["planner"] == "oracle" and log.summary is None

@@ -178,7 +178,8 @@ def test_bad_config_fails_before_any_episode(study, tmp_path):
 def test_ray_gives_the_same_outcomes(local_rows, study):
     ray = pytest.importorskip("ray", reason='Ray not installed (pip install "ray[default]")')
     out = study.with_name("ray.jsonl")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    # a private instance, never a cluster some `ray start` recorded on this machine
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         summary = run_sweep(
             load_sweep_config(study), SweepOptions(out=out, ray_address="local", progress=False)

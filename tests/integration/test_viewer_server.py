@@ -32,6 +32,7 @@ def test_world_viewer_serves_world_nodes():
     try:
         for name in (
             "/world/obstacles",
+            "/world/walls",
             "/world/floor",
             "/world/map",
             "/world/start",
@@ -54,15 +55,46 @@ def log(tmp_path_factory):
     return read_log(path)
 
 
+def test_world_viewer_shows_a_bare_map():
+    from cgsim.world.presets import load_world
+
+    viewer = WorldViewer(load_world("dead_end").map, ANY_PORT)
+    try:
+        assert viewer.world is None
+        assert _node(viewer, "/world/obstacles") is not None
+        assert _node(viewer, "/world/walls") is not None and _node(viewer, "/world/start") is None
+    finally:
+        viewer.stop()
+
+
+def _cursor_t(plot) -> float:
+    """Where a plot's time cursor stands: the x of its vertical segment."""
+    x, cursor, series = plot.data
+    (k,) = np.flatnonzero((np.diff(x) == 0) & (cursor[1:] != series[1:]))[:1]
+    return float(x[k + 1])
+
+
 def test_replay_slider_moves_drone_and_layers_toggle(log):
     viewer = ReplayViewer(log, ANY_PORT, ReplayConfig())
     try:
         assert viewer.slider.min == pytest.approx(0.0) and viewer.slider.max == pytest.approx(4.0)
         assert set(viewer.plots) == {"dist_to_goal_m", "explored_area_m2", "n_eff", "speed_m_s"}
+        assert "legend" in viewer.legend.content and "beacon" in viewer.legend.content
+        for node in ("/drone/frame", "/drone/front", "/drone/rear", "/beacon", "/beacon/top"):
+            assert _node(viewer, node) is not None, node
+        drone_part = _node(viewer, "/drone/front")
         viewer.slider.value = 3.0  # fires the callback, as a browser drag does
         i = log.states.index_at(3.0)
         np.testing.assert_allclose(_node(viewer, "/drone").position, log.states.pos_w[i], atol=1e-6)
+        np.testing.assert_allclose(
+            _node(viewer, "/beacon").position, log.states.pos_w[i], atol=1e-6
+        )
+        assert _node(viewer, "/drone/front") is drone_part  # moved with its frame, not re-made
         assert "t = 3.00 s" in viewer.status.content
+        for name, plot in viewer.plots.items():  # every plot's cursor follows the slider
+            assert _cursor_t(plot) == pytest.approx(3.0), name
+        viewer.slider.value = 1.0
+        assert all(_cursor_t(p) == pytest.approx(1.0) for p in viewer.plots.values())
         assert _node(viewer, "/scan/hits") is not None
         viewer.checkboxes["scan"].value = False
         assert _node(viewer, "/scan/hits") is None
@@ -83,6 +115,9 @@ def test_replay_plays_to_the_end(log):
             time.sleep(0.05)
         assert viewer.slider.value == pytest.approx(log.end_time_s)
         assert viewer.play_button.label == "Play"  # stopped itself at the end
+        # playing moved the drone (its pose, not a re-created node) and the cursors
+        np.testing.assert_allclose(_node(viewer, "/drone").position, log.states.pos_w[-1])
+        assert all(_cursor_t(p) == pytest.approx(log.end_time_s) for p in viewer.plots.values())
     finally:
         viewer.stop()
 

@@ -97,7 +97,7 @@ def test_empty_worlds_and_bad_toml(tmp_path):
 def test_shipped_studies_parse():
     assert {"dead_ends", "initial_context", "smoke"} <= set(list_studies())
     dead = load_sweep_config("dead_ends")
-    assert set(dead.planners) == {"ci", "cn", "cg", "oracle"}
+    assert set(dead.planners) == {"ci", "cn", "cg", "cg_truth", "oracle"}
     courts = [w for w in dead.worlds if w.family == "courtyard"]
     assert len(courts) >= 6  # + the dead_end* presets: >= 10 maps
     # the courtyards are cut at the Berlin family scale (0.1 m/cell, world/scales.py)

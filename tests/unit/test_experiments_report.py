@@ -149,11 +149,94 @@ def test_unreachable_episodes_are_counted_apart():
     for seed in (3, 4):
         row = synthetic_row("cn", seed, "unreachable")
         row["series"] = {k: [] for k in row["series"]}  # not flown: no scan
-        row["summary"] = {"path_length_m": 0.0, "spl": 0.0, "shortest_path_m": None,
-                          "shortest_path_reason": "unreachable"}
+        row["summary"] = {
+            "path_length_m": 0.0,
+            "spl": 0.0,
+            "shortest_path_m": None,
+            "shortest_path_reason": "unreachable",
+        }
         rows.append(row)
     (cn,) = aggregate(rows)
     assert (cn.n, cn.n_unreachable, cn.n_errors) == (3, 2, 0)
     assert cn.success.value == 1.0 and cn.spl.value == pytest.approx(0.9)
     assert cn.to_dict()["n_unreachable"] == 2
     assert "| cn | 3 (+2 unreachable) |" in render_tables([cn])
+
+
+def test_figures_for_papers(tmp_path):
+    from PIL import Image
+
+    from cgsim.experiments import plots
+    from cgsim.experiments.report import ReportConfig
+
+    results = tmp_path / "r.jsonl"
+    results.write_text("".join(json.dumps(r) + "\n" for r in rows_fixture()))
+    config = ReportConfig(formats=("png", "svg", "pdf"), dpi=150)
+    md = write_report(results, tmp_path / "rep", config).read_text()
+    out = tmp_path / "rep"
+    for stem in ("dist_to_goal", "m_acc", "path_length", "flown_paths"):
+        for fmt in ("png", "svg", "pdf"):
+            assert (out / f"{stem}.{fmt}").stat().st_size > 3000, (stem, fmt)
+        assert f"]({stem}.png)" in md
+    # 150 dpi: the figure's inches times 150 (dist_to_goal: 2 panels of 4.6 x 3.4 in)
+    assert Image.open(out / "dist_to_goal.png").size == (round(9.2 * 150), round(3.4 * 150))
+    svg = (out / "m_acc.svg").read_text()
+    assert "confidence interval of the mean" in svg and "[0, 1]" in svg  # the statistic, stated
+    assert plots.OKABE_ITO["vermillion"].lower() in svg.lower()  # CG in the Okabe-Ito palette
+    assert "#2ca02c" not in svg.lower() and "#d62728" not in svg.lower()  # not red vs green
+    bars = (out / "path_length.svg").read_text()
+    assert "clipped" in bars and "error bars" in bars
+
+    only_svg = write_report(results, tmp_path / "svg", ReportConfig(formats=("svg",))).read_text()
+    assert "](m_acc.svg)" in only_svg and not list((tmp_path / "svg").glob("*.png"))
+
+
+def test_default_figures_are_200_dpi_png_and_svg(tmp_path):
+    from PIL import Image
+
+    results = tmp_path / "r.jsonl"
+    results.write_text("".join(json.dumps(r) + "\n" for r in rows_fixture()))
+    write_report(results, tmp_path / "rep")
+    assert Image.open(tmp_path / "rep" / "path_length.png").info["dpi"][0] == pytest.approx(
+        200, abs=0.01
+    )
+    assert (tmp_path / "rep" / "path_length.svg").is_file()
+    assert not list((tmp_path / "rep").glob("*.pdf"))
+
+
+def test_intervals_stay_inside_each_metrics_range():
+    from cgsim.experiments.plots import SERIES_RANGE, _band, t_half_width
+    from cgsim.experiments.report import clipped
+    from cgsim.experiments.stats import Estimate, mean_interval
+
+    # M_Acc piled against 1: a t interval reaches past it, the table's does not
+    m_acc = mean_interval([1.0, 1.0, 0.93, 1.0, 0.97])
+    assert m_acc.high > 1.0
+    shown = clipped(m_acc, "m_acc_final")
+    assert shown.high == 1.0 and shown.low == m_acc.low and shown.value == m_acc.value
+    spl = clipped(Estimate(0.06, -0.08, 0.21, 9), "spl")  # the README's courtyard cg row
+    assert (spl.low, spl.high) == (0.0, 0.21)
+    assert clipped(Estimate(2.0, -1.0, 5.0, 3), "n_eff_final").low == -1.0  # unbounded: kept
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    grid = np.linspace(0, 1, 5)
+    values = np.array([[0.2, 0.1, 0.0, 0.0, 0.0], [3.0, 2.0, 1.0, 0.3, 0.0]])  # distances
+    assert (values.mean(axis=0) - t_half_width(values)).min() < 0  # unclipped: below 0 m
+    _band(ax, grid, values, {"color": "k", "label": "x"}, SERIES_RANGE["dist_to_goal_m"])
+    (band,) = ax.collections
+    assert band.get_paths()[0].vertices[:, 1].min() >= 0.0
+    plt.close(fig)
+
+
+def test_stats_json_has_the_tables_intervals(tmp_path):
+    rows = [synthetic_row("cg", seed, "goal", macc=True) for seed in range(4)]
+    for i, row in enumerate(rows):
+        row["series"]["m_acc_unobserved"][-1] = 1.0 if i else 0.9  # piled against 1
+    results = tmp_path / "r.jsonl"
+    results.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    md = write_report(results, tmp_path / "rep")
+    (stats,) = json.loads((tmp_path / "rep" / "stats.json").read_text())
+    assert stats["m_acc_final"]["high"] == 1.0 and stats["m_acc_final"]["low"] < 1.0
+    assert "clipped to each metric's range" in md.read_text()

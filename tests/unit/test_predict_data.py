@@ -1,10 +1,11 @@
-"""Map readers, resampling, sensing-walk masks, configs and the split file."""
+"""Map readers, resampling, sensing-walk masks, configs, the split file and the traps generator."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from PIL import Image
+from scipy import ndimage
 
 from cgsim.errors import CgsimError, ConfigError
 from cgsim.paths import PREDICTOR_DIR, shared_maps_dir
@@ -12,6 +13,7 @@ from cgsim.predict.config import from_dict, load_config
 from cgsim.predict.dataset import cut_tiles, load_split
 from cgsim.predict.masks import random_walk_context
 from cgsim.predict.sources import SourceMap, load_real_map, real_map_files
+from cgsim.world.generators import generate
 from cgsim.world.grid import OccupancyMap
 from cgsim.world.ops import resample
 
@@ -91,3 +93,64 @@ def test_split_is_by_file_and_covers_the_shared_maps():
         pytest.skip(f"shared maps not found at {shared_maps_dir()}")
     stems = {p.stem for p in files}
     assert stems == set(split.real_train) | set(split.real_val)
+
+
+def _single_trap(seed: int, **params: object) -> tuple[np.ndarray, float, float, float]:
+    """A ``traps`` map with one axis-aligned trap and no clutter: (its bounding box of cells,
+    inner depth m, inner width m, mouth width m). The depth runs along the axis on which the
+    interior reaches the box edge (the open side)."""
+    m = generate("traps", seed, n_traps=1, n_clutter=0, free_rotation_prob=0.0, **params)
+    ys, xs = np.nonzero(m.occupied)
+    box = m.occupied[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
+    if (~box[0]).any() or (~box[-1]).any():  # the mouth faces south or north
+        box = box.T
+    if (~box[:, -1]).any():
+        box = box[:, ::-1]  # mouth on the west (column 0)
+    rows = np.flatnonzero((~box).any(axis=1))
+    cols = np.flatnonzero((~box).any(axis=0))
+    depth = (cols.max() - cols.min() + 1) * m.resolution_m
+    width = (rows.max() - rows.min() + 1) * m.resolution_m
+    mouth = float((~box[:, 0]).sum()) * m.resolution_m
+    return box, depth, width, mouth
+
+
+def test_traps_draw_dead_ends_of_varied_depth_and_width():
+    """Inner depth 3-10 m and width 3-8 m, drawn per trap (measured: depths 3.6-9.6 m, widths
+    4.2-7.8 m over seeds 0-9); a plain U's mouth is its full width."""
+    depths, widths = [], []
+    for seed in range(10):
+        _, depth, width, mouth = _single_trap(seed, lip_prob=0.0, courtyard_prob=0.0)
+        assert 3.0 - 0.2 <= depth <= 10.0 + 0.2 and 3.0 - 0.2 <= width <= 8.0 + 0.2
+        assert mouth == pytest.approx(width)
+        depths.append(depth)
+        widths.append(width)
+    assert np.std(depths) > 1.0 and np.std(widths) > 0.5  # measured 1.8 m, 1.4 m
+
+
+def test_traps_lips_courtyards_and_rotations():
+    for seed in range(6):
+        _, _, width, mouth = _single_trap(seed, lip_prob=1.0, courtyard_prob=0.0)
+        assert 1.6 - 0.2 <= mouth < width  # lips narrow the mouth, never below 1.6 m
+        box, _, width, _ = _single_trap(seed, lip_prob=0.0, courtyard_prob=1.0)
+        wall_m = (box.shape[0] * 0.2 - width) / 2
+        assert 1.0 - 0.2 <= wall_m <= 3.0 + 0.2  # courtyard walls are metres thick
+    angles = []
+    for seed in range(8):  # orientation of the walls' principal axes, mod 90 degrees
+        m = generate("traps", seed, n_traps=1, n_clutter=0, free_rotation_prob=1.0)
+        ys, xs = np.nonzero(m.occupied)
+        c = np.cov(np.stack([xs, ys]).astype(float))
+        angles.append(np.degrees(0.5 * np.arctan2(2 * c[0, 1], c[0, 0] - c[1, 1])) % 90)
+    off_axis = [min(a, 90 - a) > 3 for a in angles]
+    assert sum(off_axis) >= 4  # measured 7 of 8 (2.8-45 degrees off)
+
+
+def test_traps_keep_the_gaps_and_fill_the_map():
+    """Several traps per map, free space connected, mouths open: a flood fill from any free
+    cell reaches every interior."""
+    counts = []
+    for seed in (100, 101, 102):
+        m = generate("traps", seed, n_clutter=0)
+        labels, n = ndimage.label(m.occupied, structure=np.ones((3, 3)))
+        counts.append(n)
+        assert ndimage.label(~m.occupied)[1] == 1
+    assert min(counts) >= 2  # measured 3 traps placed of 4 tried on each

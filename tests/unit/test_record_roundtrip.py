@@ -51,6 +51,8 @@ def test_foxglove_schema_names(flight):
         "/plan": "foxglove.SceneUpdate",
         "/metrics": "cgsim.Metrics",
         "/log": "foxglove.Log",
+        "/world/obstacles": "foxglove.SceneUpdate",
+        "/drone/model": "foxglove.SceneUpdate",
     }
 
 

@@ -51,6 +51,7 @@ def test_world_markers_floor_and_map_image():
         "/world/floor",
         "/world/map",
         "/world/obstacles",
+        "/world/walls",
         "/world/start",
         "/world/goal",
     }

@@ -42,7 +42,9 @@ MAP_FORMATS: tuple[str, ...] = ("auto", "houseexpo")
 
 
 def load_map(
-    path: str | Path, resolution_m: float | None = None, format: MapFormat = "auto"  # noqa: A002
+    path: str | Path,
+    resolution_m: float | None = None,
+    format: MapFormat = "auto",  # noqa: A002
 ) -> OccupancyMap:
     """Read a map file; the format follows the extension unless ``format`` names one (see the
     module docstring)."""

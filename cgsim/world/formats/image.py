@@ -42,7 +42,8 @@ def read_grey(path: Path) -> np.ndarray:
                 bg = Image.new("RGBA", img.size, (255, 255, 255, 255))
                 img = Image.alpha_composite(bg, img)  # transparent = free (white)
             return np.asarray(img.convert("L"), dtype=np.uint8)
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
+    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError) as exc:
+        # a header claiming more pixels than PIL's bomb limit (e.g. 70000 x 70000) is refused
         raise MapFormatError(f"{path}: unreadable image ({exc})") from None
 
 
