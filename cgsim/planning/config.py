@@ -29,9 +29,9 @@ class SamplerConfig(_Table):
 
     prefix = "sampler"
 
-    num_samples: int = setting(100, ge=1)
-    """L: trajectories drawn from Q_t per replan."""
-    horizon_steps: int = setting(30, ge=2)
+    num_samples: int = setting(100, ge=1, le=100_000)
+    """L: trajectories drawn from Q_t per replan (at most 100,000: L x H x 2 doubles per array)."""
+    horizon_steps: int = setting(30, ge=2, le=1000)
     """H: steps per trajectory."""
     dt_s: float = setting(0.1, gt=0)
     """Duration of one step of the single-integrator rollout."""

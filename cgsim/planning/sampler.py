@@ -136,8 +136,13 @@ def rollout(start_xy: np.ndarray, actions: np.ndarray, dt_s: float) -> np.ndarra
 
 def importance_weights(returns: np.ndarray, beta: float) -> np.ndarray:
     """Normalised w_k = exp(beta J_k) (log-sum-exp: the max is subtracted before ``exp``)."""
-    z = beta * np.asarray(returns, dtype=float)
-    z = z - z.max()
+    j = np.asarray(returns, dtype=float)
+    # beta (J - max J) rather than beta J - max(beta J): a huge beta then gives -inf, never
+    # inf - inf = NaN, and the weights become one-hot on the best sample
+    with np.errstate(over="ignore", invalid="ignore"):
+        z = beta * (j - j.max())
+    z = np.where(np.isnan(z), -np.inf, z)
+    z[np.argmax(j)] = 0.0
     w = np.exp(z)
     return w / w.sum()
 

@@ -80,6 +80,8 @@ def _write(tmp_path: Path, text: str) -> Path:
         ("replan_rate_hz = 0\n", "replan_rate_hz", "0"),
         ("[sampler]\nnum_samples = 1.5\n", "sampler.num_samples", "1.5"),
         ('[sampler]\nbeta = "high"\n', "sampler.beta", "high"),
+        ("[sampler]\nnum_samples = 100000000\n", "sampler.num_samples", "100000000"),
+        ("[sampler]\nhorizon_steps = 100000\n", "sampler.horizon_steps", "100000"),
     ],
 )
 def test_out_of_range_or_wrong_type_names_file_field_value(tmp_path, text, field, value):

@@ -29,6 +29,12 @@ def test_weights_survive_huge_returns():
     assert np.all(np.isfinite(w)) and w[2] == pytest.approx(1.0)
 
 
+def test_a_beta_near_the_float_limit_gives_one_hot_weights_not_nan():
+    j = np.array([3.0, 7.5, -2.0, 7.4])
+    w = importance_weights(j, beta=1e308)  # beta * J overflows; beta * (J - max J) does not
+    assert np.all(np.isfinite(w)) and w.tolist() == [0.0, 1.0, 0.0, 0.0]
+
+
 def test_large_beta_picks_the_best_sample():
     j = np.array([3.0, 7.5, -2.0, 7.4])
     w = importance_weights(j, beta=1e4)

@@ -112,6 +112,8 @@ def test_ros_thresholds_negate_and_unknown(tmp_path: Path) -> None:
         ({"negate": 2}, "'negate' must be 0 or 1"),
         ({"origin": "[0.0, 0.0, 0.5]"}, "yaw must be 0"),
         ({"origin": "[0.0]"}, "'origin' must be"),
+        ({"origin": "[.nan, 0.0, 0.0]"}, r"'origin' must be \[x, y, yaw\] finite numbers"),
+        ({"origin": "[0.0, .inf, 0.0]"}, "finite numbers"),
         ({"free_thresh": 0.9}, "free_thresh <= occupied_thresh"),
         ({"image": "missing.pgm"}, "missing.pgm"),
         ({"mode": "fancy"}, "'mode' must be one of"),

@@ -61,9 +61,14 @@ def load_ros_yaml(path: Path, resolution_m: float | None = None) -> OccupancyMap
     if (
         not isinstance(origin, list)
         or len(origin) not in (2, 3)
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin)
+        or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in origin
+        )
     ):
-        raise MapFormatError(f"{path}: field 'origin' must be [x, y, yaw] numbers, got {origin!r}")
+        raise MapFormatError(
+            f"{path}: field 'origin' must be [x, y, yaw] finite numbers, got {origin!r}"
+        )
     if len(origin) == 3 and abs(float(origin[2])) > 1e-9:
         raise MapFormatError(
             f"{path}: field 'origin' yaw must be 0 (rotated maps are unsupported), got {origin[2]}"
