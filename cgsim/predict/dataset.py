@@ -1,9 +1,11 @@
 """Training and validation tiles: map crops at the flying scale with realistic observations.
 
-Each item is a ``tile x tile`` crop of a map (``truth``, bool) and the context a random sensing
-walk through it observed (``context``, int8 UNKNOWN/FREE/OCCUPIED). Maps are split into train
-and validation BY FILE (real maps) or by seed range (generated worlds), as listed in the split
-file. Built sets are cached as ``.npz`` under the cache folder, keyed by everything they depend on.
+Each item is a ``tile x tile`` crop of a map (``truth``, bool) and the context a sensing flight
+observed (``context``, int8 UNKNOWN/FREE/OCCUPIED): a random walk through the tile, or, for the
+share the split file's ``[contexts]`` table asks for, an approach towards a goal
+(:mod:`cgsim.predict.approach`). Maps are split into train and validation BY FILE (real maps) or
+by seed range (generated worlds), as listed in the split file. Built sets are cached as ``.npz``
+under the cache folder, keyed by everything they depend on.
 """
 
 from __future__ import annotations
@@ -24,9 +26,11 @@ from tqdm import tqdm
 from cgsim.errors import CgsimError, ConfigError
 from cgsim.mapping.context import UNKNOWN
 from cgsim.paths import shared_maps_dir
+from cgsim.predict.approach import ContextsConfig, approach_tile
 from cgsim.predict.config import DataConfig, project_path
 from cgsim.predict.masks import WalkConfig, random_walk_context
 from cgsim.predict.sources import SourceMap, generated_map, load_real_map, real_map_files
+from cgsim.tables import from_table, to_table
 
 CACHE_VERSION = 2
 WALK_MARGIN_CELLS = 16  # the walk may leave the tile by this much (beams from outside it)
@@ -39,6 +43,8 @@ class Split:
     generated_kinds: list[str]
     generated_train_seeds: range
     generated_val_seeds: range
+    contexts: ContextsConfig = dataclasses.field(default_factory=ContextsConfig)
+    """How tiles are observed (walks only when the file has no ``[contexts]`` table)."""
 
 
 @dataclass
@@ -66,6 +72,7 @@ def load_split(path: str | Path) -> Split:
             list(gen["kinds"]),
             range(*gen["train_seeds"]),
             range(*gen["val_seeds"]),
+            from_table(ContextsConfig, raw.get("contexts", {}), str(path), "contexts"),
         )
     except (OSError, tomllib.TOMLDecodeError, KeyError, TypeError) as exc:
         raise ConfigError(
@@ -78,9 +85,17 @@ def load_split(path: str | Path) -> Split:
 
 
 def cut_tiles(
-    source: SourceMap, n: int, tile: int, cell_m: float, rng: np.random.Generator
+    source: SourceMap,
+    n: int,
+    tile: int,
+    cell_m: float,
+    rng: np.random.Generator,
+    mix: ContextsConfig | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` random tiles of ``source`` with walk contexts: (truth (n,T,T) bool, context int8)."""
+    """``n`` random tiles of ``source`` with sensing contexts: (truth (n,T,T) bool, context
+    int8). ``mix.approach_fraction`` of them come from approach flights (a failed approach
+    falls back to a walk), the rest from random walks."""
+    mix = mix or ContextsConfig()
     occ = source.occupied
     pad_y, pad_x = max(0, tile - occ.shape[0]), max(0, tile - occ.shape[1])
     if pad_y or pad_x:  # small maps (single houses) sit in solid surroundings
@@ -93,7 +108,14 @@ def cut_tiles(
     truths = np.zeros((n, tile, tile), bool)
     contexts = np.full((n, tile, tile), UNKNOWN, np.int8)
     walk = WalkConfig()
+    free_cells = np.flatnonzero(~occ) if mix.approach_fraction > 0 else np.zeros(0, int)
     for i in range(n):
+        # no draw without approaches, so walk-only sets stay as they were built before
+        if free_cells.size and rng.random() < mix.approach_fraction:
+            got = approach_tile(occ, free_cells, tile, cell_m, rng, mix.approach)
+            if got is not None:
+                truths[i], contexts[i] = got
+                continue
         for _ in range(6):  # prefer tiles with some free space to fly in
             y0, x0 = int(rng.integers(0, h - tile + 1)), int(rng.integers(0, w - tile + 1))
             if (~occ[y0 : y0 + tile, x0 : x0 + tile]).mean() >= 0.15:
@@ -159,6 +181,8 @@ def build_tileset(
         "part": part,
         "sources": [(fam, name, size) for fam, name, size, _ in sources],
     }
+    if split.contexts.approach_fraction > 0:  # walk-only sets keep the cache names they had
+        key["contexts"] = to_table(split.contexts)
     digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:12]
     cache = project_path(cfg.cache_dir) / f"tiles_{part}_{digest}.npz"
     if cache.exists():
@@ -169,7 +193,7 @@ def build_tileset(
     for fam, _, _, load in tqdm(sources, desc=f"tiles ({part})", disable=not progress, leave=False):
         src = load()
         n = _n_tiles(cfg, fam, src, tile, part)
-        t, c = cut_tiles(src, n, tile, cell_m, rng)
+        t, c = cut_tiles(src, n, tile, cell_m, rng, split.contexts)
         parts_t.append(t)
         parts_c.append(c)
         fams += [fam] * n

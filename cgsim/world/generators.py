@@ -8,6 +8,8 @@ Kinds (parameters are the fields of each kind's params dataclass; every kind tak
 - ``street_blocks``: a street grid with solid, split and courtyard buildings.
 - ``rooms``: a floor plan of rooms joined by doors.
 - ``forest``: scattered pillars.
+- ``traps``: varied dead ends and courtyards (depth, width, walls, lips, rotation drawn per
+  trap) among clutter; training data for the map predictor (:mod:`cgsim.world.gen.traps`).
 
 All kinds leave corridors, gaps and doors at least 1.2 m wide. The same (kind, seed, params)
 always gives the same map; different seeds give different layouts.
@@ -27,6 +29,7 @@ from cgsim.world.gen.dead_end import DeadEndParams, dead_end_endpoints, generate
 from cgsim.world.gen.forest import ForestParams, generate_forest
 from cgsim.world.gen.rooms import RoomsParams, generate_rooms
 from cgsim.world.gen.street_blocks import StreetBlocksParams, generate_street_blocks
+from cgsim.world.gen.traps import TrapsParams, generate_traps
 from cgsim.world.grid import OccupancyMap
 
 _GENERATORS: dict[str, tuple[Callable[[int, Any], np.ndarray], type]] = {
@@ -34,6 +37,7 @@ _GENERATORS: dict[str, tuple[Callable[[int, Any], np.ndarray], type]] = {
     "street_blocks": (generate_street_blocks, StreetBlocksParams),
     "rooms": (generate_rooms, RoomsParams),
     "forest": (generate_forest, ForestParams),
+    "traps": (generate_traps, TrapsParams),
 }
 
 GENERATOR_KINDS: tuple[str, ...] = tuple(_GENERATORS)

@@ -1,0 +1,46 @@
+"""The README tables: the real-map suite split by held-out / tuned, and cg vs cn paired."""
+
+from __future__ import annotations
+
+from cgsim.experiments.paired_table import table as paired_table
+from cgsim.experiments.suite_table import split_of
+from cgsim.experiments.suite_table import table as suite_table
+
+
+def _row(world: str, planner: str, seed: int, success: bool, path: float, family="city") -> dict:
+    return {
+        "key": f"{world}|{planner}|{seed}",
+        "status": "ok",
+        "outcome": "goal" if success else "timeout",
+        "config": {"world": world, "planner": planner, "seed": seed, "family": family},
+        "summary": {"world": world, "planner": planner, "seed": seed, "success": success,
+                    "path_length_m": path, "spl": 0.5 if success else 0.0},
+    }
+
+
+def test_suite_table_keeps_held_out_cases_apart():
+    assert split_of("heldout_city_x") == "heldout" and split_of("tune_house_y") == "tune"
+    assert split_of("corridor_diagonal") == "other"
+    rows = [
+        _row("heldout_city_a", "cn", 0, True, 10.0),
+        _row("heldout_city_b", "cn", 0, False, 3.0),
+        _row("tune_city_c", "cn", 0, True, 12.0),
+    ]
+    text = suite_table(rows)
+    held = next(line for line in text.splitlines() if line.startswith("| held out"))
+    tuned = next(line for line in text.splitlines() if line.startswith("| tuned on"))
+    assert "| 2 | 50% [" in held and "| 0 | 1 |" in held  # 1 of 2, no collision, one timeout
+    assert "| 1 | 100% [" in tuned
+
+
+def test_paired_table_differences_cg_minus_cn_over_pairs_that_both_landed():
+    rows = []
+    for seed, (cn, cg) in enumerate([(30.0, 27.0), (32.0, 29.0), (31.0, 28.0)]):
+        rows += [_row("dead_end", "cn", seed, True, cn), _row("dead_end", "cg", seed, True, cg)]
+    rows += [_row("dead_end", "cn", 3, True, 40.0), _row("dead_end", "cg", 3, False, 5.0)]
+    rows += [_row("dead_end", "oracle", 0, True, 20.0)]
+    line = paired_table(rows).splitlines()[2]
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[:6] == ["dead_end", "4", "4/4", "3/4", "31.0", "28.0"]
+    assert cells[6].startswith("-3.00 [-3.00, -3.00]")  # every pair 3 m shorter
+    assert cells[7] == "–" and cells[8] == "20.0 (1/1)"
