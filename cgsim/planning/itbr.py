@@ -46,6 +46,9 @@ from cgsim.types import Beams2D, DroneState, GuidanceOutput, Setpoint
 from cgsim.world.spec import World
 
 _LOG_SPACING_M = 0.2
+_TRAIL_KEEP = 600
+"""Positions the watchdog's back-out may walk back along (60 s at 10 Hz: far more than
+``watchdog.back_out_m`` of flying); older ones are dropped so a long flight stays flat in memory."""
 
 
 @dataclass
@@ -387,6 +390,8 @@ class ItbrGuidance:
         """Feed the watchdog the drone's position; on a firing, start its recovery and say so."""
         pos = np.asarray(state.pos_w, float)[:2].copy()
         self._trail.append(pos)
+        if len(self._trail) > _TRAIL_KEEP:
+            del self._trail[: len(self._trail) - _TRAIL_KEEP]
         if not self.config.watchdog.enabled:
             return
         firing = self._watchdog.update(t_s, pos, at_goal)
