@@ -84,7 +84,7 @@ def _prediction(repeats: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         predictor.predict(ctx, region, cfg.k, rng)
         times.append(time.perf_counter() - t0)
-    return {"window_cells": cfg.window_cells, "k": cfg.k,
+    return {"window_m": cfg.window_m, "k": cfg.k,
             "median_s": round(statistics.median(times), 4), "max_s": round(max(times), 4)}
 
 

@@ -71,8 +71,9 @@ class CgProviderConfig(Checked):
     """Predict again once the explored area has grown by this much since the last prediction."""
     repredict_period_s: float = setting(1.0, gt=0)
     """... or once this much flight time has passed since it."""
-    window_cells: int = setting(64, ge=8)
-    """Side of each predicted window, cells (the diffusion model's tile)."""
+    window_m: float = setting(12.8, ge=1.0, le=1000.0)
+    """Side of each predicted window, metres: the diffusion model's tile (64 cells of 0.2 m), so a
+    map at another resolution gets the same ground as the network predicts."""
     n_windows: int = setting(1, choices=(1, 2))
     """Windows per prediction: 1 (around the drone, towards the goal) or 2 (plus one further on)."""
     behind_fraction: float = setting(0.25, ge=0, le=0.5)
@@ -216,13 +217,13 @@ class ContextGenerativeProvider:
 def prediction_windows(
     context: ContextMap, drone_xy: np.ndarray, goal_xy: np.ndarray, cfg: CgProviderConfig
 ) -> list[Region]:
-    """The (rows, cols) windows to predict: one of ``window_cells`` with the drone
+    """The (rows, cols) windows to predict: one of ``window_m`` with the drone
     ``behind_fraction`` from its back edge along the goal direction, and (``n_windows = 2``) the
     next one a sliding-window stride (3/4 of a window) further on. Windows are kept inside the map
     (a map axis shorter than a window is covered whole)."""
     res = context.resolution_m
     h, w = context.shape
-    side = cfg.window_cells
+    side = max(1, round(cfg.window_m / res))
     to_goal = goal_xy - drone_xy
     dist = float(np.hypot(*to_goal))
     unit = to_goal / dist if dist > 1e-9 else np.zeros(2)

@@ -181,10 +181,15 @@ class DiffusionPredictor:
         occ = resample(OccupancyMap(context.occupied, native), cell).occupied
         state = np.where(known, occ.astype(np.int8), np.int8(-1))
         h, w = state.shape
-        prob_c, samp_c = self._predict_grid(state, (slice(0, h), slice(0, w)), k, gen)
         rows, cols = region
+        # the context's cells of the region, as coarse cells (nearest: a fine cell's centre)
         iy = np.minimum((np.arange(rows.start, rows.stop) + 0.5) * native / cell, h - 1).astype(int)
         ix = np.minimum((np.arange(cols.start, cols.stop) + 0.5) * native / cell, w - 1).astype(int)
+        # only the windows over the region: the whole map was 9 windows instead of 1 on a
+        # 30 m world, 90 % of a cg flight's time
+        coarse = (slice(int(iy[0]), int(iy[-1]) + 1), slice(int(ix[0]), int(ix[-1]) + 1))
+        prob_c, samp_c = self._predict_grid(state, coarse, k, gen)
+        iy, ix = iy - iy[0], ix - ix[0]
         return prob_c[np.ix_(iy, ix)], samp_c[:, iy[:, None], ix[None, :]]
 
 
