@@ -220,6 +220,15 @@ def test_windows_towards_goal_inside_the_map(world):
     assert near[0][1].start == round(52 - 32)
 
 
+def test_window_side_is_metres_whatever_the_map_resolution():
+    """One diffusion tile of ground (12.8 m): 64 cells of a 0.2 m map, 128 of a 0.1 m one."""
+    cfg = CgProviderConfig(predictor="nearest")
+    for res, side in [(0.2, 64), (0.1, 128), (0.05, 256)]:
+        ctx = ContextMap((400, 400), res)
+        ((rows, cols),) = prediction_windows(ctx, np.array([5.0, 5.0]), np.array([15.0, 5.0]), cfg)
+        assert rows.stop - rows.start == side and cols.stop - cols.start == side
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [
@@ -229,6 +238,7 @@ def test_windows_towards_goal_inside_the_map(world):
         ({"confidence_threshold": 0.0}, "field 'provider_options.confidence_threshold' = 0.0"),
         ({"predictor": "crystal_ball"}, "field 'provider_options.predictor' = 'crystal_ball'"),
         ({"horizon": 3}, "unknown field(s) in [provider_options] ['horizon']"),
+        ({"window_m": 0.5}, "field 'provider_options.window_m' = 0.5: must be >= 1"),
         ({"predictor_options": 7}, "field 'provider_options.predictor_options' = 7"),
         ({"belief": "mean"}, "field 'provider_options.belief' = 'mean': must be one of"),
         ({"fusion_weight": 0.0}, "field 'provider_options.fusion_weight' = 0.0: must be > 0"),

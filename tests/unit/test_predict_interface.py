@@ -75,6 +75,29 @@ def test_diffusion_rescales_other_resolution():
     assert np.array_equal(out.samples[0][known], ctx.occupied[5:45, 10:60][known])
 
 
+def test_diffusion_rescaled_prediction_runs_only_the_regions_windows(monkeypatch):
+    """A 0.1 m context 30.6 m wide is 153 coarse cells (3 x 3 windows); a 128-cell region (one
+    tile at 0.2 m) needs one window per sample, not the whole map's nine."""
+    import cgsim.predict.diffusion as diffusion
+
+    batches = []
+    real = diffusion.sample_tiles
+
+    def counting(net, tiles, k, cfg, gen, device):
+        batches.append(tiles.shape[0])
+        return real(net, tiles, k, cfg, gen, device)
+
+    monkeypatch.setattr(diffusion, "sample_tiles", counting)
+    pred, ctx = tiny_diffusion(), random_context((306, 306), resolution=0.1)
+    region = (slice(100, 228), slice(150, 278))
+    out = pred.predict(ctx, region=region, k=2, rng=np.random.default_rng(0))
+    assert batches == [1] and out.samples.shape == (2, 128, 128)
+    known = ctx.known[region]
+    assert np.array_equal(out.samples[1][known], ctx.occupied[region][known])
+    pred.predict(ctx, k=2, rng=np.random.default_rng(0))  # the whole map: every window
+    assert batches[-1] == 9
+
+
 def test_base_rate_is_observed_occupied_fraction():
     ctx = ContextMap((10, 10), 0.2)
     ctx.state[0, :] = OCCUPIED  # 10 occupied
