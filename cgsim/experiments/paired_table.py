@@ -1,9 +1,12 @@
-"""cg against cn, paired by world and seed, with the references: a Markdown table for the README.
+"""cg against cn, paired by world, seed and revealed fraction, with the references: a Markdown table
+for the README.
 
-``python -m cgsim.experiments.paired_table RESULTS.jsonl`` reads a sweep flown with ``cn`` and
-``cg`` (``cg_truth`` and ``oracle`` optional) and prints, per world: successes, the mean path
-length of the pairs where both reached the goal, and their paired difference cg - cn with a
-seeded percentile-bootstrap 95 % interval; the references' mean path over their successes.
+``python -m cgsim.experiments.paired_table RESULTS.jsonl [--by world|family|revealed]`` reads a
+sweep flown with ``cn`` and ``cg`` (``cg_truth`` and ``oracle`` optional) and prints, per group:
+successes, the mean path length of the pairs where both reached the goal and their paired
+difference cg - cn, the paired SPL difference over all pairs (a failure scores 0), each with a
+seeded percentile-bootstrap 95 % interval, and the references' mean path over their successes.
+A pair is one world, seed and initial-context fraction flown by both planners.
 """
 
 from __future__ import annotations
@@ -18,48 +21,90 @@ from cgsim.experiments.results import latest_rows, read_rows
 from cgsim.experiments.stats import mean_interval
 
 REFERENCES = ("cg_truth", "oracle")
+GROUPINGS = ("world", "family", "revealed")
+
+PairKey = tuple[str, int, float]  # world, seed, initial-context fraction
 
 
-def table(rows: list[dict[str, Any]]) -> str:
-    by: dict[tuple[str, int], dict[str, dict]] = defaultdict(dict)
+def _group_of(by: str, key: PairKey, family: str) -> str:
+    if by == "world":
+        return key[0]
+    if by == "family":
+        return family
+    return f"{100 * key[2]:.0f} %"
+
+
+def table(rows: list[dict[str, Any]], by: str = "world") -> str:
+    if by not in GROUPINGS:
+        raise ValueError(f"by must be one of {GROUPINGS}, got {by!r}")
+    flights: dict[PairKey, dict[str, dict]] = defaultdict(dict)
+    families: dict[PairKey, str] = {}
     for row in latest_rows(rows):
         s = row.get("summary") or {}
         if s:
-            by[(s["world"], s["seed"])][row["config"]["planner"]] = s
+            cfg = row["config"]
+            key = (s["world"], int(s["seed"]), float(cfg.get("initial_context_fraction", 0.0)))
+            flights[key][cfg["planner"]] = s
+            families[key] = cfg.get("family") or s["world"]
+    groups: dict[str, list[PairKey]] = defaultdict(list)
+    for key in flights:
+        groups[_group_of(by, key, families[key])].append(key)
+    label = {"world": "world", "family": "family", "revealed": "revealed"}[by]
     lines = [
-        "| world | pairs | cn success | cg success | cn path (m) | cg path (m) "
-        "| cg - cn paired [95 % CI] | cg_truth path (succ.) | oracle path (succ.) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"| {label} | pairs | cn success | cg success | cn path (m) | cg path (m) "
+        "| cg - cn path, paired [95 % CI] | cg - cn SPL, paired [95 % CI] "
+        "| cg_truth path (succ.) | oracle path (succ.) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for world in sorted({w for w, _ in by}):
-        keys = [k for k in by if k[0] == world and {"cn", "cg"} <= set(by[k])]
+    for group in sorted(groups, key=_sort_key):
+        members = groups[group]
+        keys = [k for k in members if {"cn", "cg"} <= set(flights[k])]
         if not keys:
             continue
-        both = [k for k in keys if by[k]["cn"]["success"] and by[k]["cg"]["success"]]
-        cn = [by[k]["cn"]["path_length_m"] for k in both]
-        cg = [by[k]["cg"]["path_length_m"] for k in both]
+        both = [k for k in keys if flights[k]["cn"]["success"] and flights[k]["cg"]["success"]]
+        cn = [flights[k]["cn"]["path_length_m"] for k in both]
+        cg = [flights[k]["cg"]["path_length_m"] for k in both]
         diff = mean_interval(np.subtract(cg, cn), method="bootstrap")
+        spl = [_spl(flights[k]["cg"]) - _spl(flights[k]["cn"]) for k in keys]
+        spl_diff = mean_interval(np.asarray(spl, float), method="bootstrap")
         cn_mean = float(np.mean(cn)) if cn else float("nan")
         cg_mean = float(np.mean(cg)) if cg else float("nan")
         rel = f" ({100 * diff.value / np.mean(cn):+.1f} %)" if both else ""  # of cn's mean
         refs = []
         for planner in REFERENCES:
-            flown = [by[k][planner] for k in by if k[0] == world and planner in by[k]]
+            flown = [flights[k][planner] for k in members if planner in flights[k]]
             ok = [s["path_length_m"] for s in flown if s["success"]]
             refs.append(f"{np.mean(ok):.1f} ({len(ok)}/{len(flown)})" if ok else "–")
         lines.append(
-            f"| {world} | {len(keys)} | {sum(by[k]['cn']['success'] for k in keys)}/{len(keys)}"
-            f" | {sum(by[k]['cg']['success'] for k in keys)}/{len(keys)}"
+            f"| {group} | {len(keys)}"
+            f" | {sum(flights[k]['cn']['success'] for k in keys)}/{len(keys)}"
+            f" | {sum(flights[k]['cg']['success'] for k in keys)}/{len(keys)}"
             f" | {cn_mean:.1f} | {cg_mean:.1f}"
-            f" | {diff.format()}{rel} | {refs[0]} | {refs[1]} |"
+            f" | {diff.format()}{rel} | {spl_diff.format(3)} | {refs[0]} | {refs[1]} |"
         )
     return "\n".join(lines)
+
+
+def _spl(summary: dict[str, Any]) -> float:
+    value = summary.get("spl")
+    return float(value) if value is not None and summary["success"] else 0.0
+
+
+def _sort_key(group: str) -> tuple[float, str]:
+    """Revealed fractions in numeric order, names alphabetically."""
+    try:
+        return float(group.rstrip(" %")), ""
+    except ValueError:
+        return float("inf"), group
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", help="results JSONL of a sweep with cn and cg")
-    print(table(read_rows(ap.parse_args(argv).results)))
+    ap.add_argument("--by", choices=GROUPINGS, default="world",
+                    help="one row per world, per world family, or per revealed fraction")
+    args = ap.parse_args(argv)
+    print(table(read_rows(args.results), args.by))
 
 
 if __name__ == "__main__":

@@ -103,7 +103,7 @@ def test_shipped_studies_parse():
     # the courtyards are cut at the Berlin family scale (0.1 m/cell, world/scales.py)
     assert all(w.map.file and w.map.resolution_m is None for w in courts)
     ic = load_sweep_config("initial_context")
-    assert ic.initial_context == [0.0, 0.2, 0.4, 0.6, 0.8] and ic.planners == ["cg"]
+    assert ic.initial_context == [0.0, 0.2, 0.4, 0.6, 0.8] and ic.planners == ["cn", "cg"]
 
 
 def test_registry_checks_fail_before_flights(tmp_path):

@@ -7,12 +7,15 @@ from cgsim.experiments.suite_table import split_of
 from cgsim.experiments.suite_table import table as suite_table
 
 
-def _row(world: str, planner: str, seed: int, success: bool, path: float, family="city") -> dict:
+def _row(
+    world: str, planner: str, seed: int, success: bool, path: float, family="city", ic=0.0
+) -> dict:
     return {
-        "key": f"{world}|{planner}|{seed}",
+        "key": f"{world}|{planner}|{seed}|ic={ic:g}",
         "status": "ok",
         "outcome": "goal" if success else "timeout",
-        "config": {"world": world, "planner": planner, "seed": seed, "family": family},
+        "config": {"world": world, "planner": planner, "seed": seed, "family": family,
+                   "initial_context_fraction": ic},
         "summary": {"world": world, "planner": planner, "seed": seed, "success": success,
                     "path_length_m": path, "spl": 0.5 if success else 0.0},
     }
@@ -43,4 +46,20 @@ def test_paired_table_differences_cg_minus_cn_over_pairs_that_both_landed():
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[:6] == ["dead_end", "4", "4/4", "3/4", "31.0", "28.0"]
     assert cells[6].startswith("-3.00 [-3.00, -3.00]")  # every pair 3 m shorter
-    assert cells[7] == "–" and cells[8] == "20.0 (1/1)"
+    # SPL over all four pairs, a failure scoring 0: (0 + 0 + 0 - 0.5) / 4
+    assert cells[7].startswith("-0.125 [")
+    assert cells[8] == "–" and cells[9] == "20.0 (1/1)"
+
+
+def test_paired_table_pairs_by_revealed_fraction_and_groups_by_family_or_fraction():
+    rows = []
+    for ic, (cn, cg) in [(0.0, (30.0, 27.0)), (0.4, (25.0, 25.0))]:
+        for world in ("dead_end", "dead_end_deep"):
+            rows += [_row(world, "cn", 0, True, cn, "dead_end", ic),
+                     _row(world, "cg", 0, True, cg, "dead_end", ic)]
+    by_ic = paired_table(rows, by="revealed").splitlines()[2:]
+    assert [line.split("|")[1].strip() for line in by_ic] == ["0 %", "40 %"]
+    assert "| 2 | 2/2 | 2/2 | 30.0 | 27.0 | -3.00 [" in by_ic[0]
+    assert "| 25.0 | 25.0 | 0.00 [" in by_ic[1]  # 40 % never paired with 0 %
+    (by_family,) = paired_table(rows, by="family").splitlines()[2:]
+    assert by_family.startswith("| dead_end | 4 | 4/4 | 4/4 |")
