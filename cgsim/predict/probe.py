@@ -10,7 +10,10 @@ the trap's surroundings, and the probe counts:
   (``prob >= threshold``) and by each of the K samples (``*_sample``: pooled over samples);
 - **precision**: the fraction of unobserved cells predicted occupied (same two ways) that are
   truly occupied (any obstacle), inside the scored region (the trap's bounding box plus
-  ``margin_m``).
+  ``margin_m``);
+- **seen_wall_fraction**: how much of the trap's wall the context had already observed, i.e.
+  what the predictor had to go on (from 2-4 m before the mouth with the 4 m sensor, little more
+  than the tips of the U's arms).
 
 The trap is the obstacle the start-goal line meets first (its 8-connected component of the true
 map); the mouth is where that line enters the trap's bounding box. Counts are pooled over the
@@ -73,6 +76,8 @@ class _Counts:
     """Cell counts behind recall and precision, for the mean and pooled over samples."""
 
     unseen_wall: int = 0
+    seen_wall: int = 0
+    """the trap's wall cells already observed in the context (what there is to go on)"""
     hit_mean: int = 0
     predicted_mean: int = 0
     correct_mean: int = 0
@@ -92,6 +97,7 @@ class _Counts:
         return {
             "predictions": self.n_predictions,
             "unseen_wall_cells": self.unseen_wall,
+            "seen_wall_fraction": _ratio(self.seen_wall, self.seen_wall + self.unseen_wall),
             "recall_mean": _ratio(self.hit_mean, self.unseen_wall),
             "precision_mean": _ratio(self.correct_mean, self.predicted_mean),
             "recall_sample": _ratio(self.hit_sample, self.wall_sample),
@@ -247,6 +253,7 @@ def _score(
     k = samples.shape[0]
     return _Counts(
         unseen_wall=int(unseen_wall.sum()),
+        seen_wall=int((walls & known).sum()),
         hit_mean=int((mean & unseen_wall).sum()),
         predicted_mean=int(mean.sum()),
         correct_mean=int((mean & truth).sum()),

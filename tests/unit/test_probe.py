@@ -74,6 +74,11 @@ def test_truth_predicts_every_unseen_wall_exactly(worlds):
         assert scores["recall_mean"] == scores["recall_sample"] == 1.0
         assert scores["precision_mean"] == scores["precision_sample"] == 1.0
     assert list(result["by_distance_m"]) == ["4", "3", "2"]
+    seen = [result["by_distance_m"][d]["seen_wall_fraction"] for d in ("4", "3", "2")]
+    wall = result["wall_cells"]
+    unseen = [result["by_distance_m"][d]["unseen_wall_cells"] for d in ("4", "3", "2")]
+    assert seen == [round(1 - u / wall, 4) for u in unseen]  # seen + unseen = the whole trap
+    assert 0 <= seen[0] < seen[2] < 0.5  # little of the U is seen before its mouth (4 m: none)
 
 
 def test_unknown_as_free_predicts_no_wall(worlds):
