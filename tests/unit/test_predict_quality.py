@@ -9,8 +9,9 @@ import torch
 from cgsim.mapping.context import ContextMap
 from cgsim.paths import shared_maps_dir
 from cgsim.predict import BaseRatePrior
+from cgsim.predict.config import project_path
 from cgsim.predict.dataset import TileSet, cut_tiles, generated_tileset, load_split
-from cgsim.predict.diffusion import CHECKPOINT, DiffusionPredictor
+from cgsim.predict.diffusion import CHECKPOINT, DiffusionPredictor, load_checkpoint
 from cgsim.predict.sources import load_real_map, real_map_files
 
 if not CHECKPOINT.is_file():
@@ -30,6 +31,12 @@ def brier_unobserved(predictor, ts: TileSet) -> float:
     return err / n
 
 
+def checkpoint_split():
+    """The split the committed checkpoint was trained on (named in its own config)."""
+    _, cfg = load_checkpoint(CHECKPOINT, torch.device("cpu"))
+    return load_split(project_path(cfg.data.split_file))
+
+
 @pytest.fixture(scope="module")
 def diffusion() -> DiffusionPredictor:
     torch.set_num_threads(1)
@@ -37,7 +44,7 @@ def diffusion() -> DiffusionPredictor:
 
 
 def test_beats_base_rate_on_generated_val_tiles(diffusion):
-    split = load_split(CHECKPOINT.parent / "split.toml")
+    split = checkpoint_split()
     seeds = range(split.generated_val_seeds.start, split.generated_val_seeds.start + 2)
     ts = generated_tileset(split.generated_kinds, seeds, 2, 64, 0.2, seed=3)
     if ts is None:
@@ -50,7 +57,7 @@ def test_beats_base_rate_on_real_val_tiles(diffusion):
     files = {p.stem: p for p in real_map_files(shared_maps_dir())}
     if not files:
         pytest.skip(f"shared maps not found at {shared_maps_dir()}")
-    split = load_split(CHECKPOINT.parent / "split.toml")
+    split = checkpoint_split()
     rng = np.random.default_rng(7)
     parts = [cut_tiles(load_real_map(files[n], 0.2), 2, 64, 0.2, rng) for n in split.real_val[:8]]
     truth = np.concatenate([p[0] for p in parts])
