@@ -15,7 +15,7 @@ import numpy as np
 from foxglove import messages as fm
 
 from cgsim.record import format as F
-from cgsim.world.extrude import BOUNDARY_WALL_THICKNESS_M, OBSTACLE_RGBA, extrude_boxes
+from cgsim.world.extrude import OBSTACLE_RGBA, boundary_walls, extrude_boxes
 from cgsim.world.grid import OccupancyMap
 
 Rgba = tuple[float, float, float, float]  # 0..1
@@ -65,22 +65,8 @@ def obstacle_boxes(world_map: OccupancyMap, height_m: float) -> Boxes:
 
 def boundary_wall_boxes(world_map: OccupancyMap, height_m: float) -> Boxes:
     """The four walls the simulator stands just outside the map edges (``world_geoms_xml``)."""
-    x0, y0, x1, y1 = world_map.bounds_m
-    cx, cy, t = (x0 + x1) / 2, (y0 + y1) / 2, BOUNDARY_WALL_THICKNESS_M
-    long_x, long_y = x1 - x0 + 2 * t, y1 - y0 + 2 * t
-    center = [
-        (cx, y0 - t / 2, height_m / 2),
-        (cx, y1 + t / 2, height_m / 2),
-        (x0 - t / 2, cy, height_m / 2),
-        (x1 + t / 2, cy, height_m / 2),
-    ]
-    size = [
-        (long_x, t, height_m),
-        (long_x, t, height_m),
-        (t, long_y, height_m),
-        (t, long_y, height_m),
-    ]
-    return _axis_aligned(np.array(center), np.array(size), WALL_COLOUR)
+    center, half = boundary_walls(world_map, height_m)
+    return _axis_aligned(center, 2 * half, WALL_COLOUR)
 
 
 def floor_box(world_map: OccupancyMap) -> Boxes:

@@ -128,6 +128,23 @@ def _vec(v: np.ndarray) -> str:
     return " ".join(_f(float(x)) for x in v)
 
 
+def boundary_walls(
+    map: OccupancyMap,  # noqa: A002 - public API name
+    height_m: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The four walls standing just outside the map edges, in ``BOUNDARY_WALL_NAMES`` order
+    (south, north, west, east): ``(centres (4, 3), half sizes (4, 3))`` in world metres. The
+    south and north walls span the corners."""
+    x0, y0, x1, y1 = map.bounds_m
+    cx, cy, t, hz = (x0 + x1) / 2, (y0 + y1) / 2, BOUNDARY_WALL_THICKNESS_M, height_m / 2
+    half_w, half_h = (x1 - x0) / 2 + t, (y1 - y0) / 2 + t
+    center = [
+        (cx, y0 - t / 2, hz), (cx, y1 + t / 2, hz), (x0 - t / 2, cy, hz), (x1 + t / 2, cy, hz)
+    ]
+    half = [(half_w, t / 2, hz), (half_w, t / 2, hz), (t / 2, half_h, hz), (t / 2, half_h, hz)]
+    return np.array(center, dtype=float), np.array(half, dtype=float)
+
+
 def world_geoms_xml(world: World, boxes: BoxSet | None = None) -> str:
     """MJCF elements to place inside ``<worldbody>``: floor, obstacles, boundary walls, markers.
 
@@ -141,7 +158,6 @@ def world_geoms_xml(world: World, boxes: BoxSet | None = None) -> str:
         boxes = extrude_boxes(m, hz)
     x0, y0, x1, y1 = m.bounds_m
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    t = BOUNDARY_WALL_THICKNESS_M
     lines = [
         f'<geom name="{FLOOR_GEOM_NAME}" type="plane" group="{FLOOR_GEOM_GROUP}" '
         f'pos="{_f(cx)} {_f(cy)} 0" size="{_f((x1 - x0) / 2 + 2)} {_f((y1 - y0) / 2 + 2)} 0.5" '
@@ -153,17 +169,10 @@ def world_geoms_xml(world: World, boxes: BoxSet | None = None) -> str:
             f'<geom name="obstacle_{i}" type="box" pos="{_vec(boxes.center_w[i])}" '
             f'size="{_vec(boxes.half_size[i])}" {obstacle}/>'
         )
-    half_w, half_h = (x1 - x0) / 2 + t, (y1 - y0) / 2 + t
-    walls = (
-        (cx, y0 - t / 2, half_w, t / 2),
-        (cx, y1 + t / 2, half_w, t / 2),
-        (x0 - t / 2, cy, t / 2, half_h),
-        (x1 + t / 2, cy, t / 2, half_h),
-    )
-    for name, (px, py, sx, sy) in zip(BOUNDARY_WALL_NAMES, walls, strict=True):
+    walls_center, walls_half = boundary_walls(m, hz)
+    for name, pos, half in zip(BOUNDARY_WALL_NAMES, walls_center, walls_half, strict=True):
         lines.append(
-            f'<geom name="{name}" type="box" pos="{_f(px)} {_f(py)} {_f(hz / 2)}" '
-            f'size="{_f(sx)} {_f(sy)} {_f(hz / 2)}" {obstacle}/>'
+            f'<geom name="{name}" type="box" pos="{_vec(pos)}" size="{_vec(half)}" {obstacle}/>'
         )
     for name, xy, rgba in (
         (START_MARKER_NAME, world.start_xy, "0.2 0.8 0.2 0.6"),
