@@ -1,12 +1,15 @@
-"""Context-generative planner speed: is a whole ``cg`` flight at least as fast as real time on CPU?
+"""Context-generative planner speed: is a whole ``cg`` flight at least 3x faster than real time on
+one CPU thread, and one prediction window (K = 4) at most 200 ms?
 
 Parts (medians over ``repeats``):
 - ``cg_flight``: a full closed-loop flight (MuJoCo physics at 500 Hz, scans, ITBR at 10 Hz with
   the diffusion predictor re-predicting on its cadence) of the ``cg`` preset on ``dead_end``,
-  seed 0: flight time, wall and CPU time, real-time factor (target >= 1), number of predictions
-  and mean time per prediction, planner time;
+  seed 0: flight time, wall and CPU time, real-time factor by wall time and by CPU time (the
+  one to read on a shared machine; target >= 3), number of predictions and mean time per
+  prediction, planner time;
 - ``cn_flight``: the same flight with the context-neutral preset, for the cost of prediction;
-- ``prediction``: one 64x64 window with K = 4 on the context seen from a few scans.
+- ``prediction``: one 64x64 window with K = 4 on the context seen from a few scans (target
+  <= 200 ms).
 
 Torch and BLAS run on one thread (as in a sweep worker, and fair on 2 shared cores).
 """
@@ -22,7 +25,8 @@ import numpy as np
 WORLD = "dead_end"
 SEED = 0
 THREADS = 1
-TARGET_REAL_TIME_FACTOR = 1.0
+TARGET_REAL_TIME_FACTOR = 3.0
+TARGET_PREDICTION_S = 0.2
 
 
 def _flight(planner: str) -> dict[str, Any]:
@@ -44,6 +48,7 @@ def _flight(planner: str) -> dict[str, Any]:
         "wall_s": result.wall_time_s,
         "cpu_s": cpu_s,
         "real_time_factor": result.flight_time_s / max(result.wall_time_s, 1e-9),
+        "real_time_factor_cpu": result.flight_time_s / max(cpu_s, 1e-9),
         "planner_s": guidance.stats.total_time_s,
         "n_predictions": cg.n_predictions if cg else 0,
         "prediction_s_mean": cg.mean_prediction_time_s() if cg else 0.0,
@@ -105,7 +110,8 @@ def run(repeats: int = 3) -> dict[str, Any]:
         "prediction": _prediction(repeats),
         "target_real_time_factor": TARGET_REAL_TIME_FACTOR,
         "ratio_real_time_factor_to_target": round(
-            cg["real_time_factor"] / TARGET_REAL_TIME_FACTOR, 3
+            cg["real_time_factor_cpu"] / TARGET_REAL_TIME_FACTOR, 3
         ),
+        "target_prediction_s": TARGET_PREDICTION_S,
         "cg_wall_over_cn_wall": round(cg["wall_s"] / max(cn["wall_s"], 1e-9), 3),
     }
