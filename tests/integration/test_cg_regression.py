@@ -1,14 +1,15 @@
-"""CG-Q_t against CN-Q_t on a dead end: as many successes, and no longer a path.
+"""CG-Q_t against CN-Q_t on a dead end: as many successes, and a shorter path where it was.
 
-The paper's claim is that CG flies shorter. With the shipped predictor that gain does not show
-(docs/cg.md: within noise of cn on every dead-end preset; the predictor does not foresee the
-trap), so this file holds what is measured: cg succeeds as often as cn and its paired mean path
-is not longer by more than a margin. A ``cg_truth`` flight (the ceiling reference: the true map in
-cg's windows) holds that the planner and the persistent belief deliver when the prediction is
-right. ``cn`` and ``cg`` fly the same presets and seeds (real MuJoCo flights, run in parallel by
-the sweep machinery on 2 workers); flights are deterministic per seed, so the table below is
-reproducible and a regression shows as a number. Path lengths are compared over the seeds both
-planners finish (paired), so a failure of one does not bias the other's mean.
+The paper's claim is that CG flies shorter. With the shipped predictor the gain shows on one
+dead-end preset, ``dead_end_wide`` (6 % shorter over 10 seeds in the `dead_ends` study, the only
+preset where the interval excludes 0; the others are within +-1 %: the predictor does not foresee
+a trap it has not seen), so this file holds what is measured: cg succeeds as often as cn there
+and its paired mean path is shorter by at least a margin. A ``cg_truth`` flight (the ceiling
+reference: the true map in cg's windows) holds that the planner and the persistent belief
+deliver when the prediction is right. ``cn`` and ``cg`` fly the same seeds (real MuJoCo flights,
+run in parallel by the sweep machinery on 2 workers); flights are deterministic per seed, so the
+numbers are reproducible and a regression shows as a number. Path lengths are compared over the
+seeds both planners finish (paired), so a failure of one does not bias the other's mean.
 Budget: PRESETS x SEEDS x 2 = 20 flights, ~250 s of CPU (cg flights dominate: ~40 diffusion
 predictions of ~0.2 s each per flight), ~2.5 min on 2 free cores, ~7 min on loaded ones.
 """
@@ -28,14 +29,12 @@ from cgsim.world.presets import load_world
 pytestmark = pytest.mark.slow
 
 PRESETS = ["dead_end_wide"]
-"""The preset where cg did best in the 4-preset x 5-seed comparison of docs/cg.md (1.2 m shorter
-on seeds 0-4); over the 10 seeds here the gain is 0.2-1.1 m. One preset keeps this file within
-its budget."""
+"""The preset where cg flies shorter than cn (paired over seeds 0-9: -2.46 m [-3.73, -1.17],
+cg 37.3 m vs cn 39.8 m). One preset keeps this file within its budget."""
 SEEDS = 10
-MAX_PAIRED_LOSS_M = 0.5
-"""cg's paired mean path may be longer than cn's by at most this (measured in two runs on loaded
-cores: 0.23 and 1.10 m shorter, cg 39.54 / 38.67 m vs cn 39.77 m; the committed-sample belief
-was 1.7 m longer than cn on dead_end_cluttered)."""
+MIN_PAIRED_GAIN_M = 1.0
+"""cg's paired mean path must be shorter than cn's by at least this (measured 2.46 m with the
+shipped predictor; the previous predictor gave 0.2-1.1 m, so a weaker predictor fails here)."""
 
 STUDY = """name = "cg_regression"
 planners = ["cn", "cg"]
@@ -96,7 +95,7 @@ def test_cg_succeeds_at_least_as_often_as_cn(rows):
         assert succ["cg"] >= succ["cn"], (world, succ)  # measured dead_end_wide: 10/10 vs 10/10
 
 
-def test_cg_mean_path_is_no_longer_than_cn(rows):
+def test_cg_mean_path_is_shorter_than_cn(rows):
     for world, by_planner in _table(rows).items():
         both = _paired_seeds(by_planner)
         assert len(both) >= SEEDS - 2, (world, both)  # measured: all 10
@@ -104,8 +103,8 @@ def test_cg_mean_path_is_no_longer_than_cn(rows):
             p: float(np.mean([by_planner[p][s]["summary"]["path_length_m"] for s in both]))
             for p in ("cn", "cg")
         }
-        # measured dead_end_wide: cg 39.54 m and 38.67 m (two runs), cn 39.77 m
-        assert length["cg"] - length["cn"] <= MAX_PAIRED_LOSS_M, (world, length)
+        # measured dead_end_wide: cg 37.31 m, cn 39.77 m
+        assert length["cn"] - length["cg"] >= MIN_PAIRED_GAIN_M, (world, length)
 
 
 def test_cg_with_a_perfect_predictor_flies_near_the_shortest_path():
