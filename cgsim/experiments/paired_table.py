@@ -79,10 +79,15 @@ def table(rows: list[dict[str, Any]], by: str = "world") -> str:
             f"| {group} | {len(keys)}"
             f" | {sum(flights[k]['cn']['success'] for k in keys)}/{len(keys)}"
             f" | {sum(flights[k]['cg']['success'] for k in keys)}/{len(keys)}"
-            f" | {cn_mean:.1f} | {cg_mean:.1f}"
+            f" | {_metres(cn_mean)} | {_metres(cg_mean)}"
             f" | {diff.format()}{rel} | {spl_diff.format(3)} | {refs[0]} | {refs[1]} |"
         )
     return "\n".join(lines)
+
+
+def _metres(value: float) -> str:
+    """One decimal, or a dash when no pair landed."""
+    return f"{value:.1f}" if np.isfinite(value) else "–"
 
 
 def _spl(summary: dict[str, Any]) -> float:
