@@ -84,6 +84,10 @@ class CgProviderConfig(Checked):
     reliability_max: float = setting(0.45, ge=0, le=1)
     """Reliability of a predicted cell all K samples agree on (< 0.5: never a certain obstacle);
     it scales with the fraction that agree."""
+    predicted_reach_m: float = setting(0.0, ge=0, le=1000)
+    """Predicted obstacles count only within this distance of an observed cell (0: everywhere).
+    Off by default; an experiment against the belief filling large unseen areas with the
+    predictor's prior (docs/cg.md, courtyard 6)."""
     seed: int = 0
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
 
@@ -125,6 +129,7 @@ class ContextGenerativeProvider:
         self._rng = np.random.default_rng(self.config.seed)
         self._area_at_prediction_m2 = -np.inf
         self._context: ContextMap | None = None
+        self._within_reach: np.ndarray | bool = True
 
     def reset(self, world: World) -> None:
         if isinstance(self.predictor, ReferencePredictor):
@@ -136,6 +141,7 @@ class ContextGenerativeProvider:
         self._rng = np.random.default_rng(self.config.seed)
         self._area_at_prediction_m2 = -np.inf
         self._context = None
+        self._within_reach = True
 
     # --- PlanningMapProvider ------------------------------------------------------------------
     def planning_map(self, observation: Observation, world: World) -> PlanningMap:
@@ -146,7 +152,7 @@ class ContextGenerativeProvider:
         belief = self.belief
         assert belief is not None
         known = ctx.known
-        predicted = belief.predicted & ~known
+        predicted = belief.predicted & ~known & self._within_reach
         occupancy = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
         soft = self.config.reliability_max * belief.agreement()
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
@@ -165,7 +171,7 @@ class ContextGenerativeProvider:
         if self._context is None or self.belief is None:
             return None
         ctx = self._context
-        return ctx.occupied | (self.belief.obstacles() & ~ctx.known)
+        return ctx.occupied | (self.belief.obstacles() & ~ctx.known & self._within_reach)
 
     def mean_prediction_time_s(self) -> float:
         return self.prediction_time_s / self.n_predictions if self.n_predictions else 0.0
@@ -199,6 +205,7 @@ class ContextGenerativeProvider:
             p = self.predictor.predict(ctx, region, self.config.k, self._rng)
             compute_s += time.perf_counter() - tick
             belief.update(p, known)
+        self._within_reach = _within_reach(known, ctx.resolution_m, self.config.predicted_reach_m)
         prob = np.where(known, ctx.occupied, belief.occupancy()).astype(np.float32)
         self.last_prediction = CgPrediction(
             index=self.n_predictions,
@@ -212,6 +219,15 @@ class ContextGenerativeProvider:
         self.n_predictions += 1
         self.prediction_time_s += compute_s
         self._area_at_prediction_m2 = ctx.explored_area_m2
+
+
+def _within_reach(known: np.ndarray, resolution_m: float, reach_m: float) -> np.ndarray | bool:
+    """Cells within ``reach_m`` of an observed cell (True everywhere when ``reach_m`` is 0)."""
+    if reach_m <= 0:
+        return True
+    from scipy import ndimage
+
+    return ndimage.distance_transform_edt(~known) * resolution_m <= reach_m
 
 
 def prediction_windows(

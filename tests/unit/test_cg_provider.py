@@ -146,6 +146,26 @@ def test_truth_reference_predicts_the_true_map_in_its_windows(world):
         make_predictor("truth").predict(obs.context)
 
 
+def test_predicted_reach_keeps_only_predictions_near_observed_cells(world):
+    """``predicted_reach_m``: predicted obstacles farther than this from every observed cell
+    are planned as unknown (free); nearer ones as before."""
+    from scipy import ndimage
+
+    obs = _observation(world, [3.0, 5.0])
+    maps = {}
+    for reach in (0.0, 1.0):
+        provider = make_cg_provider(predictor="truth", predicted_reach_m=reach)
+        provider.reset(world)
+        maps[reach] = provider.planning_map(obs, world).occupancy
+        unknown = ~obs.context.known
+    dist_m = ndimage.distance_transform_edt(unknown) * world.map.resolution_m
+    far, near = unknown & (dist_m > 1.0), unknown & (dist_m <= 1.0)
+    assert (maps[0.0][far] > 0).sum() >= 50  # the unseen U, predicted (truth) everywhere
+    assert not (maps[1.0][far] > 0).any()
+    assert np.array_equal(maps[1.0][near], maps[0.0][near])
+    assert np.array_equal(maps[1.0][~unknown], maps[0.0][~unknown])
+
+
 def test_cg_truth_preset_is_cg_with_the_truth_predictor():
     cg, ref = load_planner_config("cg"), load_planner_config("cg_truth")
     assert "reference" in ref.description.lower()
@@ -239,6 +259,7 @@ def test_window_side_is_metres_whatever_the_map_resolution():
         ({"predictor": "crystal_ball"}, "field 'provider_options.predictor' = 'crystal_ball'"),
         ({"horizon": 3}, "unknown field(s) in [provider_options] ['horizon']"),
         ({"window_m": 0.5}, "field 'provider_options.window_m' = 0.5: must be >= 1"),
+        ({"predicted_reach_m": -1.0}, "field 'provider_options.predicted_reach_m' = -1.0"),
         ({"predictor_options": 7}, "field 'provider_options.predictor_options' = 7"),
         ({"belief": "mean"}, "field 'provider_options.belief' = 'mean': must be one of"),
         ({"fusion_weight": 0.0}, "field 'provider_options.fusion_weight' = 0.0: must be > 0"),
