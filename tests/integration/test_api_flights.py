@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 import pytest
+from small_worlds import small_dead_end
 
 import cgsim
 from cgsim.world.formats import save_map
@@ -16,22 +17,7 @@ from cgsim.world.presets import load_world
 pytestmark = pytest.mark.slow
 
 GOAL = (5.0, 12.0)  # 2 m east of dead_end's start (3, 12)
-TINY_WORLD = """family = "dead_end"
-start = [2.0, 6.0]
-goal = [10.0, 6.0]
-time_limit_s = 20.0
-[map]
-generator = "dead_end"
-seed = 1
-resolution_m = 0.2
-[map.params]
-size_m = 12.0
-u_width_m = 3.0
-u_depth_m = 2.0
-n_clutter = 0
-endpoint_margin_m = 2.0
-jitter_m = 0.0
-"""
+TINY_WORLD = small_dead_end(time_limit_s=20.0)
 TINY_STUDY = """name = "api_tiny"
 planners = ["cn"]
 seeds = 1

@@ -15,53 +15,18 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from small_worlds import small_dead_end, small_forest
 
 from cgsim.cli import main
 from cgsim.experiments.check_baseline import HEADER_KEY, planner_sha256
 
 pytestmark = pytest.mark.slow
 
-WORLDS = """
-[[worlds]]
-name = "small_dead_end"
-family = "dead_end"
-start = [2.0, 6.0]
-goal = [10.0, 6.0]
-[worlds.map]
-generator = "dead_end"
-seed = 1
-resolution_m = 0.2
-[worlds.map.params]
-size_m = 12.0
-u_width_m = 3.0
-u_depth_m = 2.0
-n_clutter = 0
-endpoint_margin_m = 2.0
-jitter_m = 0.0
-
-[[worlds]]
-name = "small_forest"
-family = "forest"
-start = [1.5, 1.5]
-goal = [8.5, 8.5]
-[worlds.map]
-generator = "forest"
-seed = 2
-resolution_m = 0.2
-params = { size_m = 10.0 }
-
-[[worlds]]
-name = "small_forest_hurried"
-family = "forest"
-time_limit_s = 2.0
-start = [1.5, 1.5]
-goal = [8.5, 8.5]
-[worlds.map]
-generator = "forest"
-seed = 2
-resolution_m = 0.2
-params = { size_m = 10.0 }
-"""
+WORLDS = (
+    '\n[[worlds]]\nname = "small_dead_end"\n' + small_dead_end("worlds.")
+    + '\n[[worlds]]\nname = "small_forest"\n' + small_forest("worlds.")
+    + '\n[[worlds]]\nname = "small_forest_hurried"\n' + small_forest("worlds.", time_limit_s=2.0)
+)
 STUDY = 'name = "check_tiny"\nplanners = ["cn"]\nseeds = [0]\ntime_limit_s = 30\n' + WORLDS
 HURRIED = "small_forest_hurried|cn|"
 

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from small_worlds import small_dead_end, small_forest
 
 from cgsim.experiments.config import load_sweep_config
 from cgsim.experiments.episodes import EpisodeSpec, plan_episodes
@@ -24,32 +25,8 @@ from cgsim.world.schema import MapSpec, WorldSpec
 
 pytestmark = pytest.mark.slow
 
-WORLD_A = """family = "dead_end"
-start = [2.0, 6.0]
-goal = [10.0, 6.0]
-time_limit_s = 25.0
-[map]
-generator = "dead_end"
-seed = 1
-resolution_m = 0.2
-[map.params]
-size_m = 12.0
-u_width_m = 3.0
-u_depth_m = 2.0
-n_clutter = 0
-endpoint_margin_m = 2.0
-jitter_m = 0.0
-"""
-WORLD_B = """family = "forest"
-start = [1.5, 1.5]
-goal = [8.5, 8.5]
-time_limit_s = 25.0
-[map]
-generator = "forest"
-seed = 2
-resolution_m = 0.2
-params = { size_m = 10.0 }
-"""
+WORLD_A = small_dead_end(time_limit_s=25.0)
+WORLD_B = small_forest(time_limit_s=25.0)
 STUDY = """name = "tiny"
 planners = ["ci", "cn"]
 seeds = 2
