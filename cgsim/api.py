@@ -277,8 +277,8 @@ def sweep(
     :func:`cgsim.experiments.results.read_rows`.
     """
     from cgsim.experiments.config import SweepConfig, load_sweep_config
+    from cgsim.experiments.results import default_results_path
     from cgsim.experiments.runner import SweepOptions, run_sweep
-    from cgsim.paths import logs_dir
 
     config = study if isinstance(study, SweepConfig) else load_sweep_config(Path(study))
     changes: dict[str, Any] = {}
@@ -297,7 +297,7 @@ def sweep(
             raise ConfigError(f"seeds= must be a count or a list of integers, got {seeds!r}")
     if changes:
         config = replace(config, **changes)
-    target = Path(out) if out is not None else logs_dir() / "sweeps" / f"{config.name}.jsonl"
+    target = Path(out) if out is not None else default_results_path(config.name)
     options = SweepOptions(
         out=target,
         workers=workers,

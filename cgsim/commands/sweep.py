@@ -9,7 +9,6 @@ from pathlib import Path
 from cgsim import strict_json
 from cgsim.errors import ConfigError
 from cgsim.experiments.config import MAX_SEEDS
-from cgsim.paths import logs_dir
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from cgsim.experiments.config import list_studies, load_sweep_config
     from cgsim.experiments.episodes import plan_episodes
-    from cgsim.experiments.results import done_keys
+    from cgsim.experiments.results import default_results_path, done_keys
     from cgsim.experiments.runner import SweepOptions, run_sweep
 
     if args.list:
@@ -63,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--planners: no planner names in {args.planners!r}")
     if args.seeds is not None:
         config.seeds = list(range(args.seeds))
-    out = Path(args.out) if args.out else logs_dir() / "sweeps" / f"{config.name}.jsonl"
+    out = Path(args.out) if args.out else default_results_path(config.name)
     if args.dry_run:
         specs = plan_episodes(config)
         done = done_keys(out, args.retry_errors)
