@@ -4,6 +4,7 @@ predictors, check (or seal) a checkpoint file."""
 from __future__ import annotations
 
 import argparse
+import math
 
 from cgsim import strict_json
 from cgsim.errors import ConfigError
@@ -48,6 +49,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="instead of the tile scores: 'approach' = unseen dead-end walls predicted 2-4 m "
         "before the mouth, with precision (writes OUT/approach_probe.json)",
     )
+    e.add_argument(
+        "--probe-distances",
+        type=_distances,
+        help="with --probe approach: comma-separated metres before the mouth where the "
+        "contexts stop (default 4,3,2; 0 = at the mouth, negative = inside the trap), "
+        "e.g. --probe-distances=0,-1",
+    )
     e.set_defaults(func=_eval)
 
     c = psub.add_parser(
@@ -60,6 +68,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="after the inner checks pass, (re)write FILE.sha256 from the file's bytes",
     )
     c.set_defaults(func=_checksum)
+
+
+def _distances(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated metres (e.g. 4,3,2), got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite metres, got {text!r}")
+    return values
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -96,10 +116,14 @@ def _eval(args: argparse.Namespace) -> int:
         raise ConfigError(f"--k (samples per prediction) must be in 1..{MAX_K}, got {args.k}")
     if args.tiles < 1:
         raise ConfigError(f"--tiles must be >= 1, got {args.tiles}")
+    if args.probe_distances is not None and args.probe != "approach":
+        raise ConfigError("--probe-distances needs --probe approach")
     if args.probe == "approach":
         from cgsim.predict.probe import run_approach_probe
 
-        report = run_approach_probe(args.checkpoint, args.k, args.out)
+        report = run_approach_probe(
+            args.checkpoint, args.k, args.out, distances_m=args.probe_distances
+        )
         print(strict_json.dumps(report["all"], indent=2))
         return 0
     cfg = EvalConfig(

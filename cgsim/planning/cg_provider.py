@@ -33,13 +33,16 @@ import numpy as np
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
-from cgsim.planning.cg_belief import Belief, FusedBelief, SampleBelief
+from cgsim.planning.cg_belief import Belief, FusedBelief, OnlineCalibration, SampleBelief
 from cgsim.planning.maps import PlanningMap
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
 from cgsim.predict.registry import predictor_names, reference_names
 from cgsim.tables import Checked, from_table, setting
 from cgsim.world.spec import World
+
+CALIBRATION_BINS = 10
+"""Probability bins of the online calibration (``calibrate = true``)."""
 
 _PREDICTORS: dict[tuple[str, tuple], MapPredictor] = {}
 """Predictors loaded in this process, reused across flights (a sweep worker flies many)."""
@@ -81,6 +84,12 @@ class CgProviderConfig(Checked):
     confidence_threshold: float = setting(0.5, gt=0, le=1)
     """``belief = "fused"``: a predicted cell is an obstacle when its probability is at least
     this (a committed sample is 0 or 1)."""
+    calibrate: bool = False
+    """``belief = "fused"``: calibrate the predictor's probabilities during the flight against
+    the predicted cells the drone has since observed (``cg_belief.OnlineCalibration``); the
+    obstacle test reads the calibrated probability."""
+    calibration_prior_cells: float = setting(200.0, gt=0)
+    """Pseudo-cells at each bin's own probability: how many observations it takes to move it."""
     reliability_max: float = setting(0.45, ge=0, le=1)
     """Reliability of a predicted cell all K samples agree on (< 0.5: never a certain obstacle);
     it scales with the fraction that agree."""
@@ -151,6 +160,7 @@ class ContextGenerativeProvider:
             self._predict(observation, world)
         belief = self.belief
         assert belief is not None
+        belief.observe(ctx.known, ctx.occupied)
         known = ctx.known
         predicted = belief.predicted & ~known & self._within_reach
         occupancy = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
@@ -188,7 +198,12 @@ class ContextGenerativeProvider:
     def _new_belief(self, shape: tuple[int, int]) -> Belief:
         cfg = self.config
         if cfg.belief == "fused":
-            return FusedBelief(shape, cfg.confidence_threshold, cfg.fusion_weight)
+            calibration = (
+                OnlineCalibration(CALIBRATION_BINS, cfg.calibration_prior_cells)
+                if cfg.calibrate
+                else None
+            )
+            return FusedBelief(shape, cfg.confidence_threshold, cfg.fusion_weight, calibration)
         return SampleBelief(shape)
 
     def _predict(self, observation: Observation, world: World) -> None:

@@ -44,7 +44,8 @@ class ApproachProbeConfig:
     """What the approach probe flies and scores."""
 
     distances_m: tuple[float, ...] = (4.0, 3.0, 2.0)
-    """How far before the trap's mouth each context stops (along the approach line)."""
+    """How far before the trap's mouth each context stops (along the approach line); 0 is at
+    the mouth, a negative distance that far past it, inside the trap."""
     k: int = 4
     """Samples per prediction."""
     seeds: int = 3
@@ -172,7 +173,13 @@ def _probe(predictor: MapPredictor, world: World, cfg: ApproachProbeConfig) -> t
                 f"world {world.name!r}: the mouth is {length:.2f} m from the start, so no "
                 f"context can stop {d:g} m before it (distances_m)"
             )
-        ctx = approach_context(world, trap.mouth_xy - d * unit, cfg)
+        stop_xy = trap.mouth_xy - d * unit
+        if bool(world.map.is_occupied_world(stop_xy)):
+            raise ConfigError(
+                f"world {world.name!r}: {d:g} m before the mouth, ({stop_xy[0]:.2f}, "
+                f"{stop_xy[1]:.2f}) m, is inside an obstacle: no flight stops there (distances_m)"
+            )
+        ctx = approach_context(world, stop_xy, cfg)
         counts = _Counts()
         for seed in range(cfg.seeds):
             rng = np.random.default_rng(seed)
@@ -218,10 +225,12 @@ def run_approach_probe(
     k: int = 4,
     out_dir: str | Path | None = None,
     presets: tuple[str, ...] = DEAD_ENDS,
+    distances_m: tuple[float, ...] | None = None,
 ) -> dict:
     """The probe of a diffusion checkpoint (default: the committed one) on the dead-end presets,
     torch on one thread (as flights run); with ``out_dir`` also written to
-    ``<out_dir>/approach_probe.json`` (strict JSON)."""
+    ``<out_dir>/approach_probe.json`` (strict JSON). ``distances_m``: as
+    :attr:`ApproachProbeConfig.distances_m` (default 4, 3, 2 m before the mouth)."""
     import torch
 
     from cgsim.predict.diffusion import DiffusionPredictor
@@ -229,7 +238,10 @@ def run_approach_probe(
 
     torch.set_num_threads(1)
     predictor = DiffusionPredictor.load(checkpoint)
-    report = approach_probe(predictor, [load_world(p) for p in presets], ApproachProbeConfig(k=k))
+    cfg = ApproachProbeConfig(k=k)
+    if distances_m is not None:
+        cfg = ApproachProbeConfig(k=k, distances_m=tuple(distances_m))
+    report = approach_probe(predictor, [load_world(p) for p in presets], cfg)
     report["checkpoint"] = str(checkpoint) if checkpoint else "committed"
     if out_dir is not None:
         out = Path(out_dir)

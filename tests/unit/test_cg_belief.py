@@ -8,8 +8,9 @@ what the K samples say. Pure numpy, well under a second.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from cgsim.planning.cg_belief import FusedBelief, SampleBelief
+from cgsim.planning.cg_belief import FusedBelief, OnlineCalibration, SampleBelief
 from cgsim.predict.base import Prediction
 
 SHAPE = (10, 12)
@@ -117,3 +118,64 @@ def test_agreement_is_low_where_no_sample_backs_the_predicted_value():
     belief.update(_prediction(WIN_B, samples, prob=np.zeros((10, 6))), np.zeros(SHAPE, bool))
     np.testing.assert_allclose(belief.agreement()[:, 6], 0.0)  # free by P, occupied in all
     np.testing.assert_allclose(belief.agreement()[:, 8], 1.0)
+
+
+def test_calibration_starts_as_the_identity_and_learns_what_came_true():
+    cal = OnlineCalibration(n_bins=10, prior_cells=10.0)
+    prob = np.linspace(0.0, 1.0, 21, dtype=np.float32)
+    np.testing.assert_allclose(cal.apply(prob), prob, atol=1e-6)  # nothing observed yet
+    # cells at 0.2-0.3 that all turned out occupied raise that bin (and, to stay monotone,
+    # pool with the bins above it that it overtook)
+    cal.record(np.full(90, 0.25), np.ones(90, bool))
+    raised = (90 + 10 * 0.25) / 100
+    table = cal.table()
+    # bins 2-7 pooled: (100 x 0.925 + 10 x (0.35 + ... + 0.75)) / 150 = 0.8 < 0.85 of bin 8
+    np.testing.assert_allclose(table[2:8], 0.8)
+    assert raised > 0.8
+    np.testing.assert_allclose(table[8:], [0.85, 0.95])
+    assert np.all(np.diff(table) >= 0)
+    np.testing.assert_allclose(table[:2], [0.05, 0.15])
+    # 100 cells predicted at 0.8-0.9 observed free: that bin and its sparsely observed
+    # neighbours drop together (pooled), weighted by the cells behind each bin
+    cal = OnlineCalibration(n_bins=10, prior_cells=10.0)
+    cal.record(np.full(100, 0.85), np.zeros(100, bool))
+    table = cal.table()
+    assert np.all(np.diff(table) >= -1e-12)
+    assert table[8] < 0.25 and table[9] == pytest.approx(0.95)  # measured 0.226
+    assert cal.apply(np.array([0.82], np.float32))[0] < 0.25
+
+
+def test_isotonic_fit_pools_violators_by_weight():
+    from cgsim.planning.cg_belief import _isotonic
+
+    pooled = _isotonic(np.array([0.1, 0.5, 0.3]), np.array([1.0, 1.0, 3.0]))
+    np.testing.assert_allclose(pooled, [0.1, 0.35, 0.35])
+    np.testing.assert_allclose(_isotonic(np.array([0.1, 0.2, 0.3]), np.ones(3)), [0.1, 0.2, 0.3])
+
+
+def test_fused_belief_calibrated_drops_predictions_that_the_drone_saw_were_wrong():
+    """A predictor that calls every unseen cell 0.7 occupied on a map where they are free: once
+    the drone has seen enough of them free, the rest stop being obstacles."""
+    cal = OnlineCalibration(n_bins=10, prior_cells=10.0)
+    belief = FusedBelief(SHAPE, threshold=0.5, fusion_weight=1.0, calibration=cal)
+    plain = FusedBelief(SHAPE, threshold=0.5, fusion_weight=1.0)
+    known = np.zeros(SHAPE, bool)
+    prob = np.full((10, 6), 0.7, np.float32)
+    samples = np.ones((4, 10, 6), bool)
+    for b in (belief, plain):
+        b.update(_prediction(WIN_A, samples, prob=prob), known)
+        b.update(_prediction(WIN_B, samples, prob=prob), known)
+        assert b.obstacles().all()
+    seen = known.copy()
+    seen[:, :4] = True  # 40 predicted cells observed, all free
+    occupied = np.zeros(SHAPE, bool)
+    for b in (belief, plain):
+        b.observe(seen, occupied)
+    assert belief.occupancy()[0, 4] < 0.5
+    assert not belief.obstacles()[:, 4:].any()  # the unseen rest: no longer obstacles
+    assert plain.obstacles()[:, 4:].all()  # without calibration nothing changes
+    np.testing.assert_allclose(plain.occupancy()[:, 4:], 0.7)
+    # observed cells are counted once: observing the same cells again changes nothing
+    before = cal.table().copy()
+    belief.observe(seen, occupied)
+    np.testing.assert_array_equal(cal.table(), before)

@@ -166,6 +166,27 @@ def test_predicted_reach_keeps_only_predictions_near_observed_cells(world):
     assert np.array_equal(maps[1.0][~unknown], maps[0.0][~unknown])
 
 
+def test_calibration_counts_predicted_cells_as_the_drone_observes_them(world):
+    """``calibrate = true``: cells a prediction covered and a later scan observed are counted
+    once, with what the scan found; with the truth predictor every count agrees with its bin."""
+    provider = make_cg_provider(predictor="truth", calibrate=True, repredict_period_s=100.0)
+    provider.reset(world)
+    y = world.start_xy[1]
+    ctx = ContextMap.like(world.map)
+    provider.planning_map(Observation(ctx, _scan(world, ctx, (3.0, y)), t_s=0.0), world)
+    calibration = provider.belief.calibration
+    assert calibration.total.sum() == 0  # nothing predicted was observed yet
+    predicted_before = provider.belief.predicted & ~ctx.known
+    provider.planning_map(Observation(ctx, _scan(world, ctx, (6.0, y)), t_s=0.5), world)
+    newly_seen = predicted_before & ctx.known
+    assert calibration.total.sum() == newly_seen.sum() > 0
+    assert calibration.occupied.sum() == (newly_seen & ctx.occupied).sum()
+    assert calibration.occupied[:9].sum() == 0 and calibration.occupied[9] == calibration.total[9]
+    provider.planning_map(Observation(ctx, _scan(world, ctx, (6.0, y)), t_s=0.6), world)
+    assert calibration.total.sum() == newly_seen.sum()  # the same cells again: not recounted
+    assert make_cg_provider(predictor="truth").belief is None  # (built on the first map)
+
+
 def test_cg_truth_preset_is_cg_with_the_truth_predictor():
     cg, ref = load_planner_config("cg"), load_planner_config("cg_truth")
     assert "reference" in ref.description.lower()
@@ -260,6 +281,8 @@ def test_window_side_is_metres_whatever_the_map_resolution():
         ({"horizon": 3}, "unknown field(s) in [provider_options] ['horizon']"),
         ({"window_m": 0.5}, "field 'provider_options.window_m' = 0.5: must be >= 1"),
         ({"predicted_reach_m": -1.0}, "field 'provider_options.predicted_reach_m' = -1.0"),
+        ({"calibration_prior_cells": 0}, "field 'provider_options.calibration_prior_cells' = 0"),
+        ({"calibrate": "yes"}, "field 'provider_options.calibrate' = 'yes'"),
         ({"predictor_options": 7}, "field 'provider_options.predictor_options' = 7"),
         ({"belief": "mean"}, "field 'provider_options.belief' = 'mean': must be one of"),
         ({"fusion_weight": 0.0}, "field 'provider_options.fusion_weight' = 0.0: must be > 0"),

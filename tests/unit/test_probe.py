@@ -110,3 +110,25 @@ def test_a_distance_beyond_the_start_is_an_error(worlds):
             worlds["dead_end"],
             ApproachProbeConfig(distances_m=(30.0,), seeds=1),
         )
+
+
+def test_contexts_inside_the_trap_see_more_of_it(worlds):
+    """Distances at the mouth (0) and past it (negative): the context holds more of the trap's
+    wall than 2 m before it, and the truth still scores 100 %."""
+    world = worlds["dead_end"]
+    cfg = ApproachProbeConfig(distances_m=(2.0, 0.0, -1.5), seeds=1)
+    truth = make_predictor("truth")
+    truth.reset(world.map)
+    out = probe_world(truth, world, cfg)["by_distance_m"]
+    seen = [out[k]["seen_wall_fraction"] for k in ("2", "0", "-1.5")]
+    assert seen[0] < seen[1] < seen[2]
+    assert out["-1.5"]["recall_mean"] == 1.0 and out["-1.5"]["precision_mean"] == 1.0
+
+
+def test_a_distance_that_stops_inside_an_obstacle_is_an_error(worlds):
+    with pytest.raises(ConfigError, match=r"inside an obstacle.*distances_m"):
+        probe_world(
+            make_predictor("nearest"),
+            worlds["dead_end"],
+            ApproachProbeConfig(distances_m=(-20.0,), seeds=1),
+        )
