@@ -35,7 +35,6 @@ from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.cg_belief import Belief, FusedBelief, OnlineCalibration, SampleBelief
 from cgsim.planning.maps import PlanningMap
-from cgsim.planning.predicted_crossing import crossed_predictions
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
 from cgsim.predict.registry import predictor_names, reference_names
@@ -98,15 +97,6 @@ class CgProviderConfig(Checked):
     """Predicted obstacles count only within this distance of an observed cell (0: everywhere).
     Off by default; an experiment against the belief filling large unseen areas with the
     predictor's prior (docs/cg.md, courtyard 6)."""
-    crossing_cost: float = setting(0.0, ge=0, le=1e6)
-    """Extra metres per metre of path through a predicted obstacle (or within
-    ``crossing_inflation_m`` of one) in the check, at each prediction, of which predicted
-    obstacles are worth a detour (``cgsim.planning.predicted_crossing``): the ones the cheapest
-    path crosses are planned as unknown until the next prediction. 0: off (every predicted
-    obstacle is a wall to RRT*, freed only when no path exists)."""
-    crossing_inflation_m: float = setting(0.25, gt=0, le=10)
-    """Clearance of that check: the planner's obstacle inflation (``safety.drone_radius_m`` +
-    ``rrt.inflation_margin_m`` of the default ITBR config)."""
     seed: int = 0
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
 
@@ -148,8 +138,7 @@ class ContextGenerativeProvider:
         self._rng = np.random.default_rng(self.config.seed)
         self._area_at_prediction_m2 = -np.inf
         self._context: ContextMap | None = None
-        self._kept: np.ndarray | bool = True
-        """Predicted cells the planner uses: within ``predicted_reach_m`` and not crossed."""
+        self._within_reach: np.ndarray | bool = True
 
     def reset(self, world: World) -> None:
         if isinstance(self.predictor, ReferencePredictor):
@@ -161,7 +150,7 @@ class ContextGenerativeProvider:
         self._rng = np.random.default_rng(self.config.seed)
         self._area_at_prediction_m2 = -np.inf
         self._context = None
-        self._kept = True
+        self._within_reach = True
 
     # --- PlanningMapProvider ------------------------------------------------------------------
     def planning_map(self, observation: Observation, world: World) -> PlanningMap:
@@ -173,7 +162,7 @@ class ContextGenerativeProvider:
         assert belief is not None
         belief.observe(ctx.known, ctx.occupied)
         known = ctx.known
-        predicted = belief.predicted & ~known & self._kept
+        predicted = belief.predicted & ~known & self._within_reach
         occupancy = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
         soft = self.config.reliability_max * belief.agreement()
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
@@ -192,28 +181,12 @@ class ContextGenerativeProvider:
         if self._context is None or self.belief is None:
             return None
         ctx = self._context
-        return ctx.occupied | (self.belief.obstacles() & ~ctx.known & self._kept)
+        return ctx.occupied | (self.belief.obstacles() & ~ctx.known & self._within_reach)
 
     def mean_prediction_time_s(self) -> float:
         return self.prediction_time_s / self.n_predictions if self.n_predictions else 0.0
 
     # --- internals ------------------------------------------------------------------------------
-    def _crossed(
-        self, ctx: ContextMap, belief: Belief, drone_xy: np.ndarray, world: World
-    ) -> np.ndarray:
-        """Predicted obstacles the cheapest path crosses (``predicted_crossing``)."""
-        cfg = self.config
-        within = self._kept
-        return crossed_predictions(
-            ctx.occupied,
-            belief.obstacles() & ~ctx.known & within,
-            ctx.resolution_m,
-            cfg.crossing_inflation_m,
-            _cell(ctx, drone_xy),
-            _cell(ctx, np.asarray(world.goal_xy, float)),
-            cfg.crossing_cost,
-        )
-
     def _due(self, observation: Observation) -> bool:
         pred = self.last_prediction
         if pred is None:
@@ -247,9 +220,7 @@ class ContextGenerativeProvider:
             p = self.predictor.predict(ctx, region, self.config.k, self._rng)
             compute_s += time.perf_counter() - tick
             belief.update(p, known)
-        self._kept = _within_reach(known, ctx.resolution_m, self.config.predicted_reach_m)
-        if self.config.crossing_cost > 0:
-            self._kept = self._kept & ~self._crossed(ctx, belief, drone_xy, world)
+        self._within_reach = _within_reach(known, ctx.resolution_m, self.config.predicted_reach_m)
         prob = np.where(known, ctx.occupied, belief.occupancy()).astype(np.float32)
         self.last_prediction = CgPrediction(
             index=self.n_predictions,
@@ -263,12 +234,6 @@ class ContextGenerativeProvider:
         self.n_predictions += 1
         self.prediction_time_s += compute_s
         self._area_at_prediction_m2 = ctx.explored_area_m2
-
-
-def _cell(ctx: ContextMap, xy: np.ndarray) -> tuple[int, int]:
-    ix, iy = np.floor((np.asarray(xy, float) - np.asarray(ctx.origin_xy)) / ctx.resolution_m)
-    h, w = ctx.shape
-    return int(np.clip(iy, 0, h - 1)), int(np.clip(ix, 0, w - 1))
 
 
 def _within_reach(known: np.ndarray, resolution_m: float, reach_m: float) -> np.ndarray | bool:

@@ -13,9 +13,9 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 
-def grid_graph(free: np.ndarray, cell_cost: np.ndarray | None = None) -> csr_matrix:
+def grid_graph(free: np.ndarray) -> csr_matrix:
     """Sparse 8-connected graph of the free cells of a (H, W) mask; node = iy * W + ix, edge cost
-    in cells (1 or sqrt 2), times the mean ``cell_cost`` (H, W) of its two cells when given."""
+    in cells (1 or sqrt 2)."""
     h, w = free.shape
     index = np.arange(h * w).reshape(h, w)
     rows, cols, costs = [], [], []
@@ -26,32 +26,24 @@ def grid_graph(free: np.ndarray, cell_cost: np.ndarray | None = None) -> csr_mat
         ok = free[src] & free[dst]
         rows.append(index[src][ok])
         cols.append(index[dst][ok])
-        step = np.full(int(ok.sum()), np.hypot(dx, dy))
-        if cell_cost is not None:
-            step *= 0.5 * (cell_cost[src][ok] + cell_cost[dst][ok])
-        costs.append(step)
+        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
     return coo_matrix(
         (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
     ).tocsr()
 
 
 def cell_path(
-    free: np.ndarray,
-    start_yx: tuple[int, int],
-    goal_yx: tuple[int, int],
-    cell_cost: np.ndarray | None = None,
+    free: np.ndarray, start_yx: tuple[int, int], goal_yx: tuple[int, int]
 ) -> np.ndarray | None:
-    """(N, 2) [iy, ix] cells of a shortest 8-connected path over ``free`` (cheapest, with
-    ``cell_cost`` as in :func:`grid_graph`), start and goal included (both must be free); None
-    when the goal is not connected to the start."""
+    """(N, 2) [iy, ix] cells of a shortest 8-connected path over ``free``, start and goal
+    included (both must be free); None when the goal is not connected to the start."""
     h, w = free.shape
     if not (free[start_yx] and free[goal_yx]):
         return None
     start, goal = start_yx[0] * w + start_yx[1], goal_yx[0] * w + goal_yx[1]
     if start == goal:
         return np.array([start_yx])
-    graph = grid_graph(free, cell_cost)
-    _, pred = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
+    _, pred = dijkstra(grid_graph(free), directed=False, indices=start, return_predecessors=True)
     if pred[goal] < 0:
         return None
     chain = [goal]

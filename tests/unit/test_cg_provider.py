@@ -187,31 +187,6 @@ def test_calibration_counts_predicted_cells_as_the_drone_observes_them(world):
     assert make_cg_provider(predictor="truth").belief is None  # (built on the first map)
 
 
-def test_crossing_cost_frees_the_predicted_walls_the_cheapest_path_crosses(world):
-    """``crossing_cost``: a predicted wall the cheap-crossing path goes through is planned as
-    unknown (free, reliability 0, as never predicted); at a high cost the detour wins and it
-    stays; observed cells are untouched either way."""
-    obs = _observation(world, [3.0, 5.0, 7.0, 9.0])  # the U's back wall (x 15.6 m) unseen yet
-    unknown = ~obs.context.known
-    maps = {}
-    for cost in (0.0, 0.05, 1000.0):
-        provider = make_cg_provider(predictor="truth", crossing_cost=cost)
-        provider.reset(world)
-        maps[cost] = provider.planning_map(obs, world)
-    predicted_walls = unknown & (maps[0.0].occupancy > 0)
-    assert predicted_walls.sum() >= 200  # the unseen U ahead (truth; measured 284)
-    _, iy = world.map.frame.world_to_cell(np.asarray(world.start_xy))
-    back_wall = predicted_walls & (np.arange(predicted_walls.shape[0])[:, None] == iy)
-    assert back_wall.any()  # on the straight line to the goal
-    freed = predicted_walls & (maps[0.05].occupancy == 0)
-    assert freed[back_wall].all() and freed.sum() >= 100  # its component (measured 151 cells)
-    assert not (maps[0.05].reliability[freed] > 0).any()
-    np.testing.assert_array_equal(maps[1000.0].occupancy, maps[0.0].occupancy)
-    for cost in (0.05, 1000.0):
-        known = ~unknown
-        np.testing.assert_array_equal(maps[cost].occupancy[known], maps[0.0].occupancy[known])
-
-
 def test_cg_truth_preset_is_cg_with_the_truth_predictor():
     cg, ref = load_planner_config("cg"), load_planner_config("cg_truth")
     assert "reference" in ref.description.lower()
@@ -308,8 +283,6 @@ def test_window_side_is_metres_whatever_the_map_resolution():
         ({"predicted_reach_m": -1.0}, "field 'provider_options.predicted_reach_m' = -1.0"),
         ({"calibration_prior_cells": 0}, "field 'provider_options.calibration_prior_cells' = 0"),
         ({"calibrate": "yes"}, "field 'provider_options.calibrate' = 'yes'"),
-        ({"crossing_cost": -1.0}, "field 'provider_options.crossing_cost' = -1.0"),
-        ({"crossing_inflation_m": 0.0}, "field 'provider_options.crossing_inflation_m' = 0.0"),
         ({"predictor_options": 7}, "field 'provider_options.predictor_options' = 7"),
         ({"belief": "mean"}, "field 'provider_options.belief' = 'mean': must be one of"),
         ({"fusion_weight": 0.0}, "field 'provider_options.fusion_weight' = 0.0: must be > 0"),
