@@ -22,11 +22,11 @@ from cgsim.paths import logs_dir
 ROW_VERSION = 1
 
 
-
 def default_results_path(study_name: str) -> Path:
     """Where a sweep of ``study_name`` writes its rows unless told: ``<logs>/sweeps/<name>.jsonl``
     (the CLI's and the Python API's default)."""
     return logs_dir() / "sweeps" / f"{study_name}.jsonl"
+
 
 def read_rows(path: str | Path) -> list[dict[str, Any]]:
     """All complete rows in file order (a partial last line is skipped; a bad middle one raises)."""

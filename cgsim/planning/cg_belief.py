@@ -141,11 +141,14 @@ class FusedBelief:
             self._scored |= new
 
     def occupancy(self) -> np.ndarray:
-        prob = self._prob if self.calibration is None else self.calibration.apply(self._prob)
-        return np.where(self.predicted, prob, 0.0).astype(np.float32)
+        return np.where(self.predicted, self._belief_prob(), 0.0).astype(np.float32)
 
     def obstacles(self) -> np.ndarray:
-        return self.predicted & (self.occupancy() >= self.threshold)
+        return self.predicted & (self._belief_prob() >= self.threshold)
+
+    def _belief_prob(self) -> np.ndarray:
+        """The fused probability, calibrated when a calibration is kept (every cell)."""
+        return self._prob if self.calibration is None else self.calibration.apply(self._prob)
 
     def agreement(self) -> np.ndarray:
         agree = np.where(self.obstacles(), self._vote, 1.0 - self._vote)
@@ -160,9 +163,9 @@ class OnlineCalibration:
     (so a handful of observations moves it little), then fitted non-decreasing over the bins (a
     higher predicted probability never means less likely occupied; weighted isotonic regression,
     so a well-observed bin pulls its sparsely observed neighbours along); a probability is moved
-    by its bin's correction. Counted cells are the ones the
-    sensor reaches: a predicted block's surface, not its inside, so a wrongly predicted street
-    weighs more than a rightly predicted building; the bias is towards trusting predictions less.
+    by its bin's correction. Counted cells are the ones the sensor reaches: a predicted block's
+    surface, not its inside, so a wrongly predicted street weighs more than a rightly predicted
+    building; the bias is towards trusting predictions less.
     """
 
     def __init__(self, n_bins: int, prior_cells: float):

@@ -88,8 +88,9 @@ class CgProviderConfig(Checked):
     """``belief = "fused"``: calibrate the predictor's probabilities during the flight against
     the predicted cells the drone has since observed (``cg_belief.OnlineCalibration``); the
     obstacle test reads the calibrated probability."""
-    calibration_prior_cells: float = setting(200.0, gt=0)
-    """Pseudo-cells at each bin's own probability: how many observations it takes to move it."""
+    calibration_prior_cells: float = setting(20.0, gt=0)
+    """Pseudo-cells at each bin's own probability: how many observations it takes to move it
+    (20 is the piloted value; at 200 the correction came too slowly to matter, docs/cg.md)."""
     reliability_max: float = setting(0.45, ge=0, le=1)
     """Reliability of a predicted cell all K samples agree on (< 0.5: never a certain obstacle);
     it scales with the fraction that agree."""

@@ -22,7 +22,7 @@ distances and sampling seeds of a preset (and over presets for ``all``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -240,7 +240,7 @@ def run_approach_probe(
     predictor = DiffusionPredictor.load(checkpoint)
     cfg = ApproachProbeConfig(k=k)
     if distances_m is not None:
-        cfg = ApproachProbeConfig(k=k, distances_m=tuple(distances_m))
+        cfg = replace(cfg, distances_m=tuple(distances_m))
     report = approach_probe(predictor, [load_world(p) for p in presets], cfg)
     report["checkpoint"] = str(checkpoint) if checkpoint else "committed"
     if out_dir is not None:
