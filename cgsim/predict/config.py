@@ -86,6 +86,13 @@ class TrainConfig(_Table):
     known_weight: float = setting(0.1, ge=0)
     """Loss weight of observed cells relative to unobserved ones."""
     ckpt_every: int = setting(250, ge=1)
+    reveal_prob: float = setting(0.0, ge=0, le=1)
+    """Share of training tiles whose context also gets square patches of the truth revealed, as
+    the flights of the initial-context study start with (0: none)."""
+    reveal_max_fraction: float = setting(0.8, ge=0, le=1)
+    """Such a tile reveals a uniform random fraction of its cells up to this."""
+    reveal_patch_m: float = setting(3.0, gt=0)
+    """Side of a revealed patch, metres (the flights' ``reveal_initial_context`` default)."""
     seed: int = 0
     threads: int = setting(2, ge=1)
     out_dir: str = "logs/predictor"

@@ -23,6 +23,8 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from cgsim.errors import CheckpointError, ConfigError
+from cgsim.mapping.context import FREE, OCCUPIED
+from cgsim.mapping.patches import patch_mask
 from cgsim.predict.config import PredictorConfig, project_path
 from cgsim.predict.dataset import TileSet, build_tileset
 from cgsim.predict.diffusion import (
@@ -58,6 +60,23 @@ def augment(
         a, b = np.rot90(truth[i], r), np.rot90(ctx[i], r)
         out_t[i], out_c[i] = (a[:, ::-1], b[:, ::-1]) if f else (a, b)
     return out_t, out_c
+
+
+def reveal_patches(
+    truth: np.ndarray,
+    ctx: np.ndarray,
+    rng: np.random.Generator,
+    prob: float,
+    max_fraction: float,
+    patch_cells: int,
+) -> np.ndarray:
+    """Contexts (N, T, T) int8 where a share ``prob`` of the tiles also has a uniform random
+    fraction (up to ``max_fraction``) of its true cells revealed in square patches."""
+    out = ctx.copy()
+    for i in np.flatnonzero(rng.random(len(truth)) < prob):
+        mask = patch_mask(truth[i].shape, float(rng.uniform(0.0, max_fraction)), patch_cells, rng)
+        out[i][mask] = np.where(truth[i][mask], OCCUPIED, FREE)
+    return out
 
 
 def diffusion_loss(
@@ -177,10 +196,15 @@ def train(
             * (1 + math.cos(math.pi * min(done, 1.0)))
         )
 
+    reveal_cells = max(1, round(tc.reveal_patch_m / cfg.sampler.cell_m))
     bar = tqdm(total=tc.steps, initial=step, desc="train predictor", disable=not progress)
     while step < tc.steps:
         idx = rng.integers(0, len(data), tc.batch)
         truth_np, ctx_np = augment(data.truth[idx], data.context[idx], rng)
+        if tc.reveal_prob > 0:
+            ctx_np = reveal_patches(
+                truth_np, ctx_np, rng, tc.reveal_prob, tc.reveal_max_fraction, reveal_cells
+            )
         truth = torch.as_tensor(truth_np, dtype=torch.float32, device=device)
         net.train()
         for group in opt.param_groups:

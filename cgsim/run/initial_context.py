@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 from cgsim.mapping.context import ContextMap
+from cgsim.mapping.patches import patch_mask
 from cgsim.world.grid import OccupancyMap
 
 
 def reveal_initial_context(
-    context: ContextMap, truth: OccupancyMap, fraction: float, rng: np.random.Generator,
+    context: ContextMap,
+    truth: OccupancyMap,
+    fraction: float,
+    rng: np.random.Generator,
     patch_m: float = 3.0,
 ) -> None:
     """Reveal about ``fraction`` of the map's cells as random square patches of ``patch_m``.
@@ -21,13 +24,5 @@ def reveal_initial_context(
         raise ValueError(f"initial context fraction must be in [0, 1], got {fraction}")
     if fraction == 0.0:
         return
-    h, w = truth.shape
     patch = max(1, int(round(patch_m / truth.resolution_m)))
-    mask = np.zeros((h, w), dtype=bool)
-    target = fraction * h * w
-    seeds = np.zeros((h, w), dtype=bool)
-    while mask.sum() < target:
-        n_new = max(1, int((target - mask.sum()) / patch**2))
-        seeds[rng.integers(0, h, n_new), rng.integers(0, w, n_new)] = True
-        mask = ndimage.binary_dilation(seeds, structure=np.ones((patch, patch), bool))
-    context.reveal(truth.occupied, mask)
+    context.reveal(truth.occupied, patch_mask(truth.shape, fraction, patch, rng))

@@ -21,7 +21,7 @@ from cgsim.predict.config import (
 from cgsim.predict.dataset import cut_tiles
 from cgsim.predict.model import DenoiserUNet
 from cgsim.predict.sources import SourceMap
-from cgsim.predict.train import augment, diffusion_loss
+from cgsim.predict.train import augment, diffusion_loss, reveal_patches
 
 
 def corridor_tiles(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -69,12 +69,34 @@ def test_augment_applies_the_same_transform_to_truth_and_context():
     assert len({tuple(np.argwhere(x)[0]) for x in t}) > 1  # not all the same transform
 
 
+def test_reveal_patches_copy_the_truth_into_a_share_of_the_contexts():
+    """``train.reveal_prob``: some tiles also start with revealed square patches of the truth (the
+    initial-context study's prior knowledge); the others and every known cell are left alone."""
+    rng = np.random.default_rng(0)
+    truth = rng.random((200, 32, 32)) < 0.3
+    ctx = np.full(truth.shape, -1, np.int8)
+    ctx[:, :4] = truth[:, :4]  # a sensed strip
+    out = reveal_patches(truth, ctx, np.random.default_rng(1), 0.3, 0.8, 5)
+    changed = (out != ctx).any(axis=(1, 2))
+    assert 0.2 < changed.mean() < 0.4  # measured 0.3
+    known = out >= 0
+    assert np.array_equal(out[known] == 1, truth[known])  # revealed cells are the truth
+    assert np.array_equal(out[:, :4], ctx[:, :4])
+    revealed = (known & (ctx < 0)).sum(axis=(1, 2))[changed] / (32 * 28)
+    assert revealed.max() > 0.5 and revealed.min() > 0  # fractions up to 0.8 of the tile
+    assert np.array_equal(out, reveal_patches(truth, ctx, np.random.default_rng(1), 0.3, 0.8, 5))
+    assert np.array_equal(reveal_patches(truth, ctx, rng, 0.0, 0.8, 5), ctx)
+
+
 def test_committed_train_config_loads_and_round_trips():
     cfg = load_config(PROJECT_DIR / "models/predictor/train.toml")
     assert (cfg.train.steps, cfg.train.threads, cfg.train.lr) == (6000, 1, 2e-3)
     assert cfg.model == ModelConfig() and cfg.sampler == SamplerConfig()
     assert from_dict(to_dict(cfg)) == cfg
     assert load_config(None) == PredictorConfig()
+    assert cfg.train.reveal_prob == 0.0  # the shipped recipe reveals nothing
+    reveal = load_config(PROJECT_DIR / "models/predictor/train_reveal.toml")
+    assert (reveal.train.reveal_prob, reveal.train.steps) == (0.3, 16000)
 
 
 @pytest.mark.parametrize(
@@ -83,6 +105,7 @@ def test_committed_train_config_loads_and_round_trips():
         ('[train]\nlr = "fast"\n', "field 'train.lr' = 'fast': must be a number"),
         ("[train]\nthreads = 0\n", "field 'train.threads' = 0: must be >= 1"),
         ("[train]\nckpt_every = 0\n", "field 'train.ckpt_every' = 0: must be >= 1"),
+        ("[train]\nreveal_prob = 1.5\n", "field 'train.reveal_prob' = 1.5: must be <= 1"),
         ('[train]\nsteps = "ten"\n', "field 'train.steps' = 'ten': must be an integer"),
         ("[sampler]\nsteps = 51\n", "field 'sampler.steps' = 51: must be <= 50"),
         ("[sampler]\neta = nan\n", "field 'sampler.eta' = nan: must be a finite number"),
