@@ -44,6 +44,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--k", type=int, default=4, help="samples per prediction")
     e.add_argument("--no-scale-study", action="store_true", help="skip the 0.1 m/cell evaluation")
     e.add_argument(
+        "--reveal",
+        type=float,
+        default=0.0,
+        help="also reveal this fraction (0..1) of every tile in 3 m square patches of the truth, "
+        "as the initial-context flights start (default 0)",
+    )
+    e.add_argument(
         "--probe",
         choices=["approach"],
         help="instead of the tile scores: 'approach' = unseen dead-end walls predicted 2-4 m "
@@ -118,6 +125,12 @@ def _eval(args: argparse.Namespace) -> int:
         raise ConfigError(f"--tiles must be >= 1, got {args.tiles}")
     if args.probe_distances is not None and args.probe != "approach":
         raise ConfigError("--probe-distances needs --probe approach")
+    if not (math.isfinite(args.reveal) and 0.0 <= args.reveal <= 1.0):
+        raise ConfigError(
+            f"--reveal (fraction of each tile revealed) must be in [0, 1], got {args.reveal}"
+        )
+    if args.reveal and args.probe:
+        raise ConfigError("--reveal scores the validation tiles; it does not apply to --probe")
     if args.probe == "approach":
         from cgsim.predict.probe import run_approach_probe
 
@@ -132,6 +145,7 @@ def _eval(args: argparse.Namespace) -> int:
         tiles_per_family=args.tiles,
         k=args.k,
         scale_study=not args.no_scale_study,
+        reveal_fraction=args.reveal,
     )
     report = run_eval(cfg)
     print(strict_json.dumps(report["summary"], indent=2))

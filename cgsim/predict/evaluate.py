@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cgsim.mapping.context import ContextMap
+from cgsim.mapping.context import FREE, OCCUPIED, ContextMap
+from cgsim.mapping.patches import patch_mask
 from cgsim.predict.base import MapPredictor
 from cgsim.predict.config import project_path
 from cgsim.predict.dataset import TileSet, build_tileset
@@ -38,12 +39,29 @@ class EvalConfig:
     """Tiles per family drawn in the PNG panel."""
     calib_tiles: int = 48
     """Training tiles per family used to calibrate each predictor's IoU threshold."""
+    reveal_fraction: float = 0.0
+    """Also reveal this fraction of every tile (scored and calibration tiles alike) in square
+    patches of the truth, as the initial-context flights start."""
+    reveal_patch_m: float = 3.0
 
 
 def pick_tiles(ts: TileSet, family: str, n: int, seed: int) -> TileSet:
     idx = np.flatnonzero(ts.family == family)
     idx = np.random.default_rng(seed).permutation(idx)[:n]
     return ts.subset(np.sort(idx))
+
+
+def with_revealed(ts: TileSet, fraction: float, patch_cells: int, seed: int) -> TileSet:
+    """``ts`` with about ``fraction`` of each tile's cells revealed (true values) in square
+    patches of ``patch_cells``; the same patches for every predictor scored on it."""
+    if fraction == 0.0:
+        return ts
+    rng = np.random.default_rng(seed)
+    context = ts.context.copy()
+    for i in range(len(ts)):
+        mask = patch_mask(context[i].shape, fraction, patch_cells, rng)
+        context[i][mask] = np.where(ts.truth[i][mask], OCCUPIED, FREE)
+    return TileSet(ts.truth, context, ts.family, ts.source)
 
 
 def _context(state: np.ndarray, resolution_m: float) -> ContextMap:
@@ -106,12 +124,16 @@ def run_eval(cfg: EvalConfig) -> dict:
     train = build_tileset(pcfg.data, pcfg.model.tile, cell_m, "train")
     report: dict = {"cell_m": cell_m, "k": cfg.k, "families": {}, "thresholds": {}}
     chosen = {}
+    patch = max(1, round(cfg.reveal_patch_m / cell_m))
+    report["reveal_fraction"] = cfg.reveal_fraction
     for fam in FAMILIES:
         ts = pick_tiles(val, fam, cfg.tiles_per_family, cfg.seed)
         if len(ts) == 0:
             continue
+        ts = with_revealed(ts, cfg.reveal_fraction, patch, cfg.seed)
         chosen[fam] = ts
         calib = pick_tiles(train, fam, cfg.calib_tiles, cfg.seed + 1)
+        calib = with_revealed(calib, cfg.reveal_fraction, patch, cfg.seed + 1)
         thr = {n: threshold_for(p, calib, cfg.seed, cell_m) for n, p in predictors.items()}
         report["thresholds"][fam] = thr
         report["families"][fam] = {

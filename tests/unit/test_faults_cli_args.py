@@ -99,6 +99,9 @@ def test_training_leaves_the_shipped_checkpoint_alone_unless_told(tmp_path, caps
         (["--k", "100000"], "got 100000"),
         (["--tiles", "0"], "--tiles must be >= 1, got 0"),
         (["--probe-distances=0,-1"], "--probe-distances needs --probe approach"),
+        (["--reveal", "1.5"], "--reveal (fraction of each tile revealed) must be in [0, 1]"),
+        (["--reveal", "nan"], "got nan"),
+        (["--reveal", "0.2", "--probe", "approach"], "it does not apply to --probe"),
     ],
 )
 def test_eval_numbers_are_checked_before_any_work(tmp_path, args, message, capsys) -> None:
