@@ -20,9 +20,5 @@ def reveal_initial_context(
 
     Patches (rather than scattered cells) mimic known landmarks and regions of prior knowledge.
     """
-    if not 0.0 <= fraction <= 1.0:
-        raise ValueError(f"initial context fraction must be in [0, 1], got {fraction}")
-    if fraction == 0.0:
-        return
     patch = max(1, int(round(patch_m / truth.resolution_m)))
     context.reveal(truth.occupied, patch_mask(truth.shape, fraction, patch, rng))
