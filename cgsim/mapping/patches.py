@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from cgsim.mapping.context import FREE, OCCUPIED
+
 
 def patch_mask(
     shape: tuple[int, int], fraction: float, patch_cells: int, rng: np.random.Generator
@@ -30,3 +32,16 @@ def patch_mask(
         seeds[rng.integers(0, h, n_new), rng.integers(0, w, n_new)] = True
         mask = ndimage.binary_dilation(seeds, structure=np.ones((patch, patch), bool))
     return mask
+
+
+def reveal_square_patches(
+    state: np.ndarray,
+    truth: np.ndarray,
+    fraction: float,
+    patch_cells: int,
+    rng: np.random.Generator,
+) -> None:
+    """Write the true value (free / occupied) of about ``fraction`` of the cells of a context
+    ``state`` (H, W) int8, in random square patches (:func:`patch_mask`), in place."""
+    mask = patch_mask(state.shape, fraction, patch_cells, rng)
+    state[mask] = np.where(truth[mask], OCCUPIED, FREE)

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cgsim.mapping.context import FREE, OCCUPIED, ContextMap
-from cgsim.mapping.patches import patch_mask
+from cgsim.mapping.context import ContextMap
+from cgsim.mapping.patches import reveal_square_patches
 from cgsim.predict.base import MapPredictor
 from cgsim.predict.config import project_path
 from cgsim.predict.dataset import TileSet, build_tileset
@@ -59,8 +59,7 @@ def with_revealed(ts: TileSet, fraction: float, patch_cells: int, seed: int) -> 
     rng = np.random.default_rng(seed)
     context = ts.context.copy()
     for i in range(len(ts)):
-        mask = patch_mask(context[i].shape, fraction, patch_cells, rng)
-        context[i][mask] = np.where(ts.truth[i][mask], OCCUPIED, FREE)
+        reveal_square_patches(context[i], ts.truth[i], fraction, patch_cells, rng)
     return TileSet(ts.truth, context, ts.family, ts.source)
 
 

@@ -23,8 +23,7 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from cgsim.errors import CheckpointError, ConfigError
-from cgsim.mapping.context import FREE, OCCUPIED
-from cgsim.mapping.patches import patch_mask
+from cgsim.mapping.patches import reveal_square_patches
 from cgsim.predict.config import PredictorConfig, project_path
 from cgsim.predict.dataset import TileSet, build_tileset
 from cgsim.predict.diffusion import (
@@ -74,8 +73,8 @@ def reveal_patches(
     fraction (up to ``max_fraction``) of its true cells revealed in square patches."""
     out = ctx.copy()
     for i in np.flatnonzero(rng.random(len(truth)) < prob):
-        mask = patch_mask(truth[i].shape, float(rng.uniform(0.0, max_fraction)), patch_cells, rng)
-        out[i][mask] = np.where(truth[i][mask], OCCUPIED, FREE)
+        fraction = float(rng.uniform(0.0, max_fraction))
+        reveal_square_patches(out[i], truth[i], fraction, patch_cells, rng)
     return out
 
 
