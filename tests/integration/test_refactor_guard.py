@@ -4,7 +4,8 @@
 the "one way to do each thing" refactor. A pure refactor must reproduce every number (the flights
 are deterministic per seed); a deliberate behaviour change updates the file in the same commit and
 says so. Re-recorded on purpose: for the ESS-banded sampling layer, then for the navigation fixes
-(goal clearance cap, grid search behind RRT*, no hook on short final spans, the progress watchdog).
+(goal clearance cap, grid search behind RRT*, no hook on short final spans, the progress watchdog),
+and for each shipped predictor checkpoint (the cg case).
 """
 
 from __future__ import annotations
