@@ -56,14 +56,14 @@ def test_flight_summary_unchanged(entry: dict) -> None:
     got = {k: v for k, v in result.summary().items() if k not in VOLATILE}
     want = entry["summary"]
     assert set(got) >= set(want) - {"reason"}
-    default = TIMEOUT_TOLERANCE if want.get("outcome") == "timeout" else DEFAULT_TOLERANCE
+    floor = TIMEOUT_TOLERANCE if want.get("outcome") == "timeout" else 0.0
     for key, expected in want.items():
         if key == "reason":
             continue
         value = got[key]
         measured = isinstance(expected, (int, float)) and not isinstance(expected, bool)
         if measured and key != "seed" and isinstance(value, (int, float)):
-            rel = max(TOLERANCE.get(key, default), default)
+            rel = max(TOLERANCE.get(key, DEFAULT_TOLERANCE), floor)
             assert math.isclose(value, expected, rel_tol=rel, abs_tol=1e-3), (key, value, expected)
         else:
             assert value == expected, (key, value, expected)
