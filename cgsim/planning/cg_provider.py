@@ -81,7 +81,7 @@ class CgProviderConfig(Checked):
     """Windows per prediction: 1 (around the drone, towards the goal) or 2 (plus one further on)."""
     behind_fraction: float = setting(0.25, ge=0, le=0.5)
     """Where the drone sits in its window along the goal direction (0 = back edge, 0.5 = centre)."""
-    confidence_threshold: float = setting(0.5, gt=0, le=1)
+    confidence_threshold: float = setting(0.7, gt=0, le=1)
     """``belief = "fused"``: a predicted cell is an obstacle when its probability is at least
     this (a committed sample is 0 or 1)."""
     calibrate: bool = False
