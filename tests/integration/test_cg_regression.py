@@ -1,8 +1,8 @@
 """CG-Q_t against CN-Q_t on a dead end: as many successes, and a shorter path where it was.
 
 The paper's claim is that CG flies shorter. With the shipped predictor the gain shows on one
-dead-end preset, ``dead_end_wide`` (6.6 % shorter over 10 seeds in the `dead_ends` study, the only
-preset where the interval excludes 0; the others are within +-1 %: the predictor does not foresee
+dead-end preset, ``dead_end_wide`` (7.2 % shorter over 10 seeds in the `dead_ends` study, the only
+preset where the interval excludes 0; the others are within 0.5 %: the predictor does not foresee
 a trap it has not seen), so this file holds what is measured: cg succeeds as often as cn there
 and its paired mean path is shorter by at least a margin. A ``cg_truth`` flight (the ceiling
 reference: the true map in cg's windows) holds that the planner and the persistent belief
@@ -29,14 +29,14 @@ from cgsim.world.presets import load_world
 pytestmark = pytest.mark.slow
 
 PRESETS = ["dead_end_wide"]
-"""The preset where cg flies shorter than cn (paired over seeds 0-9: cg 37.1 m vs cn 39.7 m with
-the shipped predictor; 37.3 vs 39.8 m with the one before it). One preset keeps this file within
-its budget."""
+"""The preset where cg flies shorter than cn (paired over seeds 0-9: cg 36.9 m vs cn 39.7 m with
+the shipped predictor and planners/cg.toml; 37.1 m with confidence_threshold 0.5, 37.3 vs 39.8 m
+with the predictor before it). One preset keeps this file within its budget."""
 SEEDS = 10
 MIN_PAIRED_GAIN_M = 1.0
-"""cg's paired mean path must be shorter than cn's by at least this (measured 2.64 m with the
-shipped predictor, 2.46 m with the one before it; an older one gave 0.2-1.1 m, so a weaker
-predictor fails here)."""
+"""cg's paired mean path must be shorter than cn's by at least this (measured 2.87 m with the
+shipped predictor and planner, 2.64 m at confidence_threshold 0.5, 2.46 m with the predictor
+before it; an older one gave 0.2-1.1 m, so a weaker predictor fails here)."""
 
 STUDY = """name = "cg_regression"
 planners = ["cn", "cg"]
@@ -105,7 +105,7 @@ def test_cg_mean_path_is_shorter_than_cn(rows):
             p: float(np.mean([by_planner[p][s]["summary"]["path_length_m"] for s in both]))
             for p in ("cn", "cg")
         }
-        # measured dead_end_wide: cg 37.10 m, cn 39.73 m
+        # measured dead_end_wide: cg 36.86 m, cn 39.73 m
         assert length["cn"] - length["cg"] >= MIN_PAIRED_GAIN_M, (world, length)
 
 
