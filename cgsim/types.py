@@ -95,6 +95,16 @@ class Beams2D:
         return cls(np.asarray(origin_xy, float), np.zeros((0, 2)), np.zeros(0, bool))
 
 
+_CELL_LIMIT = float(2**62)
+"""``world_to_cell`` clips cell indices to +-this before the int64 cast: a point absurdly far off
+the grid (a typo'd start of 1e19 m) stays off the grid instead of overflowing the cast. (The hot
+``cells`` needs no clip: it serves points the planner made, near the grid.)"""
+
+
+def _floor_to_cells(rel: np.ndarray) -> np.ndarray:
+    return np.clip(np.floor(rel), -_CELL_LIMIT, _CELL_LIMIT).astype(np.int64)
+
+
 @dataclass(frozen=True)
 class GridFrame:
     """Where a map grid lies in the world: cell (ix, iy) covers
@@ -126,7 +136,7 @@ class GridFrame:
         """World points (..., 2) in metres -> int64 cells (..., 2) as (ix, iy); may lie off
         the grid."""
         rel = (np.asarray(xy, dtype=float) - np.asarray(self.origin_xy)) / self.resolution_m
-        return np.floor(rel).astype(np.int64)
+        return _floor_to_cells(rel)
 
     def cell_to_world(self, cells: np.ndarray) -> np.ndarray:
         """Cells (..., 2) as (ix, iy) -> world (..., 2) metres of the cell centres."""
@@ -191,7 +201,6 @@ class GridFrame:
         grad[:, 0] = (gx0 + (gx1 - gx0) * fy) * inv
         grad[:, 1] = (top - bottom) * inv
         return value, grad
-
 
 
 class LoggedPlan(Protocol):

@@ -26,6 +26,15 @@ def test_world_to_cell_floors_from_the_south_west_corner():
     assert cells.tolist() == [[0, 0], [0, 0], [1, 1], [5, 3], [-1, -1]]
 
 
+def test_points_absurdly_far_off_the_grid_stay_off_it_without_overflow():
+    far = np.array([[9.3e18, 2.5], [-1e300, 3.0], [0.0, 1e19]])
+    with np.errstate(all="raise"):  # an overflowing int64 cast would raise here
+        cells = FRAME.world_to_cell(far)
+        assert not FRAME.contains_world(far).any()
+    assert not FRAME.contains_cell(cells).any()
+    assert cells[0, 0] > 0 and cells[1, 0] < 0 and cells[2, 1] > 0
+
+
 def test_cell_to_world_gives_cell_centres():
     assert FRAME.cell_to_world(np.array([0, 0])).tolist() == [-0.75, 2.25]
     assert FRAME.cell_to_world(np.array([[5, 3]])).tolist() == [[1.75, 3.75]]
