@@ -101,10 +101,6 @@ the grid (a typo'd start of 1e19 m) stays off the grid instead of overflowing th
 ``cells`` needs no clip: it serves points the planner made, near the grid.)"""
 
 
-def _floor_to_cells(rel: np.ndarray) -> np.ndarray:
-    return np.clip(np.floor(rel), -_CELL_LIMIT, _CELL_LIMIT).astype(np.int64)
-
-
 @dataclass(frozen=True)
 class GridFrame:
     """Where a map grid lies in the world: cell (ix, iy) covers
@@ -136,7 +132,7 @@ class GridFrame:
         """World points (..., 2) in metres -> int64 cells (..., 2) as (ix, iy); may lie off
         the grid."""
         rel = (np.asarray(xy, dtype=float) - np.asarray(self.origin_xy)) / self.resolution_m
-        return _floor_to_cells(rel)
+        return np.clip(np.floor(rel), -_CELL_LIMIT, _CELL_LIMIT).astype(np.int64)
 
     def cell_to_world(self, cells: np.ndarray) -> np.ndarray:
         """Cells (..., 2) as (ix, iy) -> world (..., 2) metres of the cell centres."""
