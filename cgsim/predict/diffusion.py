@@ -110,6 +110,10 @@ class DiffusionPredictor:
     ):
         self.device = device or default_device()
         self.net = net.to(self.device).eval()
+        if self.device.type == "cpu":
+            # NHWC weights let oneDNN skip a layout reorder around every convolution: 1.2x per
+            # network evaluation on one AVX2 thread; logits differ from NCHW by ~1e-5
+            self.net = self.net.to(memory_format=torch.channels_last)
         self.model_cfg = model_cfg
         self.sampler_cfg = sampler_cfg
         self.match_scale = match_scale
