@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -137,3 +139,21 @@ def test_windows_cover_region(lo, hi, size):
         assert 0 <= s and (s + 64 <= size or size < 64)
         covered[s : s + 64] = True
     assert covered[lo:hi].all()
+
+
+def test_cpu_weights_are_channels_last_and_predict_as_nchw_does():
+    """On CPU the network runs channels-last (faster oneDNN convolutions); only float rounding
+    may separate its predictions from the default layout's."""
+    pred = DiffusionPredictor.load(device=torch.device("cpu"))
+    convs = [m for m in pred.net.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert all(c.weight.is_contiguous(memory_format=torch.channels_last) for c in convs)
+    nchw = DiffusionPredictor(
+        copy.deepcopy(pred.net), pred.model_cfg, pred.sampler_cfg, torch.device("cpu")
+    )
+    nchw.net = nchw.net.to(memory_format=torch.contiguous_format)
+    assert not nchw.net.stem.weight.is_contiguous(memory_format=torch.channels_last)
+    ctx = random_context((64, 64), seed=4)
+    a = pred.predict(ctx, k=2, rng=np.random.default_rng(0))
+    b = nchw.predict(ctx, k=2, rng=np.random.default_rng(0))
+    assert np.abs(a.prob - b.prob).max() < 1e-4
+    assert (a.samples == b.samples).mean() > 0.999
