@@ -113,7 +113,8 @@ class DiffusionPredictor:
         if self.device.type == "cpu":
             # NHWC weights let oneDNN skip a layout reorder around every convolution: 1.2x per
             # network evaluation on one AVX2 thread; logits differ from NCHW by ~1e-5
-            self.net = self.net.to(memory_format=torch.channels_last)
+            # (Module.to takes memory_format at run time; torch's type stubs omit it)
+            self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self.model_cfg = model_cfg
         self.sampler_cfg = sampler_cfg
         self.match_scale = match_scale
