@@ -8,8 +8,8 @@ Parts (medians over ``repeats``):
   one to read on a shared machine; target >= 3), number of predictions and mean time per
   prediction, planner time;
 - ``cn_flight``: the same flight with the context-neutral preset, for the cost of prediction;
-- ``prediction``: one 64x64 window with K = 4 on the context seen from a few scans (target
-  <= 200 ms).
+- ``prediction``: one 64x64 window with K = 4 on the context seen from a few scans, with the
+  ``cg`` preset's provider options (window, K, sampler steps; target <= 200 ms).
 
 Torch and BLAS run on one thread (as in a sweep worker, and fair on 2 shared cores).
 """
@@ -67,8 +67,10 @@ def _median_of(runs: list[dict[str, Any]]) -> dict[str, Any]:
 def _prediction(repeats: int) -> dict[str, Any]:
     from cgsim.mapping.context import ContextMap
     from cgsim.mapping.raycast import raycast_grid
+    from cgsim.planning import load_planner_config
     from cgsim.planning.cg_provider import CgProviderConfig, prediction_windows
     from cgsim.predict import make_predictor
+    from cgsim.tables import from_table
     from cgsim.world.presets import load_world
 
     world = load_world(WORLD)
@@ -79,9 +81,10 @@ def _prediction(repeats: int) -> dict[str, Any]:
         o = np.array([x, world.start_xy[1]])
         r, hit = raycast_grid(world.map, o, angles, 4.0)
         ctx.integrate_beams(o, o + r[:, None] * dirs, hit)
-    cfg = CgProviderConfig()
+    options = load_planner_config("cg").provider_options  # the preset's window, K and sampler
+    cfg = from_table(CgProviderConfig, options, CgProviderConfig.where, CgProviderConfig.prefix)
     (region,) = prediction_windows(ctx, o, np.asarray(world.goal_xy), cfg)
-    predictor = make_predictor(cfg.predictor)
+    predictor = make_predictor(cfg.predictor, **cfg.predictor_options)
     rng = np.random.default_rng(0)
     predictor.predict(ctx, region, cfg.k, rng)  # warm-up (first call allocates)
     times = []
@@ -89,7 +92,7 @@ def _prediction(repeats: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         predictor.predict(ctx, region, cfg.k, rng)
         times.append(time.perf_counter() - t0)
-    return {"window_m": cfg.window_m, "k": cfg.k,
+    return {"window_m": cfg.window_m, "k": cfg.k, "predictor_options": cfg.predictor_options,
             "median_s": round(statistics.median(times), 4), "max_s": round(max(times), 4)}
 
 

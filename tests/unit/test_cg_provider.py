@@ -196,13 +196,20 @@ def test_cg_truth_preset_is_cg_with_the_truth_predictor():
         for name, c in (("cg", cg), ("cg_truth", ref))
     }
     assert opts["cg_truth"].predictor == "truth"
-    assert opts["cg"] == CgProviderConfig()  # cg.toml states the defaults in full
+    # cg.toml states the defaults in full, and runs the diffusion sampler with 4 steps
+    assert opts["cg"] == CgProviderConfig(predictor_options={"steps": 4})
     assert opts["cg_truth"] == CgProviderConfig(predictor="truth")
     # nothing else differs (sampler, reward, RRT*, ...)
     as_cg = dataclasses.replace(
         ref, name=cg.name, description=cg.description, provider_options=cg.provider_options
     )
     assert as_cg == cg
+
+
+def test_cg_preset_predictor_samples_with_the_presets_step_count():
+    options = load_planner_config("cg").provider_options
+    provider = make_cg_provider(**options)
+    assert provider.predictor.sampler_cfg.steps == options["predictor_options"]["steps"] == 4
 
 
 def test_repredicts_on_area_or_period_only(world):

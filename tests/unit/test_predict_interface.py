@@ -157,3 +157,17 @@ def test_cpu_weights_are_channels_last_and_predict_as_nchw_does():
     b = nchw.predict(ctx, k=2, rng=np.random.default_rng(0))
     assert np.abs(a.prob - b.prob).max() < 1e-4
     assert (a.samples == b.samples).mean() > 0.999
+
+
+def test_probability_is_the_first_steps_output_whatever_the_step_count():
+    """P(occupied) is the network's output at pure noise, so fewer reverse steps (the cg preset
+    runs 4) change only the samples, never the probability the belief is built from."""
+    ctx = random_context((64, 64), seed=5)
+    eight = DiffusionPredictor.load(device=torch.device("cpu"))
+    four = DiffusionPredictor.load(device=torch.device("cpu"), steps=4)
+    assert (eight.sampler_cfg.steps, four.sampler_cfg.steps) == (8, 4)
+    a = eight.predict(ctx, k=3, rng=np.random.default_rng(1))
+    b = four.predict(ctx, k=3, rng=np.random.default_rng(1))
+    assert np.array_equal(a.prob, b.prob)
+    assert b.samples.shape == a.samples.shape == (3, 64, 64)
+    assert not np.array_equal(a.samples, b.samples)  # the chains do take another path
