@@ -44,6 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--k", type=int, default=4, help="samples per prediction")
     e.add_argument("--no-scale-study", action="store_true", help="skip the 0.1 m/cell evaluation")
     e.add_argument(
+        "--sampler-steps",
+        type=int,
+        help="reverse steps per sample, overriding the checkpoint's (planners/cg.toml flies 4)",
+    )
+    e.add_argument(
         "--reveal",
         type=float,
         default=0.0,
@@ -135,7 +140,11 @@ def _eval(args: argparse.Namespace) -> int:
         from cgsim.predict.probe import run_approach_probe
 
         report = run_approach_probe(
-            args.checkpoint, args.k, args.out, distances_m=args.probe_distances
+            args.checkpoint,
+            args.k,
+            args.out,
+            distances_m=args.probe_distances,
+            sampler_steps=args.sampler_steps,
         )
         print(strict_json.dumps(report["all"], indent=2))
         return 0
@@ -146,6 +155,7 @@ def _eval(args: argparse.Namespace) -> int:
         k=args.k,
         scale_study=not args.no_scale_study,
         reveal_fraction=args.reveal,
+        sampler_steps=args.sampler_steps,
     )
     report = run_eval(cfg)
     print(strict_json.dumps(report["summary"], indent=2))

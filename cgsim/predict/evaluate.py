@@ -43,6 +43,8 @@ class EvalConfig:
     """Also reveal this fraction of every tile (scored and calibration tiles alike) in square
     patches of the truth, as the initial-context flights start."""
     reveal_patch_m: float = 3.0
+    sampler_steps: int | None = None
+    """Reverse steps per diffusion sample; None: the checkpoint's."""
 
 
 def pick_tiles(ts: TileSet, family: str, n: int, seed: int) -> TileSet:
@@ -114,6 +116,9 @@ def run_eval(cfg: EvalConfig) -> dict:
     )
 
     net, pcfg = load_checkpoint(cfg.checkpoint or CHECKPOINT, default_device())
+    if cfg.sampler_steps is not None:
+        pcfg.sampler.steps = cfg.sampler_steps
+        pcfg.validate("--sampler-steps")
     diffusion = DiffusionPredictor(net, pcfg.model, pcfg.sampler)
     predictors = {
         n: diffusion if n == "diffusion" else make_predictor(n) for n in predictor_names()
@@ -121,7 +126,13 @@ def run_eval(cfg: EvalConfig) -> dict:
     cell_m = pcfg.sampler.cell_m
     val = build_tileset(pcfg.data, pcfg.model.tile, cell_m, "val")
     train = build_tileset(pcfg.data, pcfg.model.tile, cell_m, "train")
-    report: dict = {"cell_m": cell_m, "k": cfg.k, "families": {}, "thresholds": {}}
+    report: dict = {
+        "cell_m": cell_m,
+        "k": cfg.k,
+        "sampler_steps": pcfg.sampler.steps,
+        "families": {},
+        "thresholds": {},
+    }
     chosen = {}
     patch = max(1, round(cfg.reveal_patch_m / cell_m))
     report["reveal_fraction"] = cfg.reveal_fraction

@@ -226,23 +226,27 @@ def run_approach_probe(
     out_dir: str | Path | None = None,
     presets: tuple[str, ...] = DEAD_ENDS,
     distances_m: tuple[float, ...] | None = None,
+    sampler_steps: int | None = None,
 ) -> dict:
     """The probe of a diffusion checkpoint (default: the committed one) on the dead-end presets,
     torch on one thread (as flights run); with ``out_dir`` also written to
     ``<out_dir>/approach_probe.json`` (strict JSON). ``distances_m``: as
-    :attr:`ApproachProbeConfig.distances_m` (default 4, 3, 2 m before the mouth)."""
+    :attr:`ApproachProbeConfig.distances_m` (default 4, 3, 2 m before the mouth);
+    ``sampler_steps``: reverse steps per sample (None: the checkpoint's)."""
     import torch
 
     from cgsim.predict.diffusion import DiffusionPredictor
     from cgsim.world.presets import load_world
 
     torch.set_num_threads(1)
-    predictor = DiffusionPredictor.load(checkpoint)
+    overrides = {} if sampler_steps is None else {"steps": sampler_steps}
+    predictor = DiffusionPredictor.load(checkpoint, **overrides)
     cfg = ApproachProbeConfig(k=k)
     if distances_m is not None:
         cfg = replace(cfg, distances_m=tuple(distances_m))
     report = approach_probe(predictor, [load_world(p) for p in presets], cfg)
     report["checkpoint"] = str(checkpoint) if checkpoint else "committed"
+    report["sampler_steps"] = predictor.sampler_cfg.steps
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

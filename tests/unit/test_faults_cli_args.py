@@ -102,6 +102,8 @@ def test_training_leaves_the_shipped_checkpoint_alone_unless_told(tmp_path, caps
         (["--reveal", "1.5"], "--reveal (fraction of each tile revealed) must be in [0, 1]"),
         (["--reveal", "nan"], "got nan"),
         (["--reveal", "0.2", "--probe", "approach"], "it does not apply to --probe"),
+        (["--sampler-steps", "0"], "--sampler-steps: field 'sampler.steps' = 0: must be >= 1"),
+        (["--sampler-steps", "51", "--probe", "approach"], "'sampler.steps' = 51: must be <= 50"),
     ],
 )
 def test_eval_numbers_are_checked_before_any_work(tmp_path, args, message, capsys) -> None:

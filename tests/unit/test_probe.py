@@ -17,6 +17,7 @@ from cgsim.predict.probe import (
     approach_probe,
     find_trap,
     probe_world,
+    run_approach_probe,
 )
 from cgsim.world.presets import load_world, match_presets
 
@@ -132,3 +133,12 @@ def test_a_distance_that_stops_inside_an_obstacle_is_an_error(worlds):
             worlds["dead_end"],
             ApproachProbeConfig(distances_m=(-20.0,), seeds=1),
         )
+
+
+def test_probe_of_the_diffusion_model_with_the_cg_presets_sampler_steps(tmp_path):
+    report = run_approach_probe(
+        k=2, out_dir=tmp_path, presets=("dead_end",), distances_m=(2.0,), sampler_steps=4
+    )
+    assert report["sampler_steps"] == 4
+    assert (tmp_path / "approach_probe.json").exists()
+    assert 0.0 <= report["all"]["recall_sample"] <= 1.0
