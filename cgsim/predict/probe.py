@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import ndimage
@@ -239,7 +240,7 @@ def run_approach_probe(
     from cgsim.world.presets import load_world
 
     torch.set_num_threads(1)
-    overrides = {} if sampler_steps is None else {"steps": sampler_steps}
+    overrides: dict[str, Any] = {} if sampler_steps is None else {"steps": sampler_steps}
     predictor = DiffusionPredictor.load(checkpoint, **overrides)
     cfg = ApproachProbeConfig(k=k)
     if distances_m is not None:
