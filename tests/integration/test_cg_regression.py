@@ -1,7 +1,7 @@
 """CG-Q_t against CN-Q_t on a dead end: as many successes, and a shorter path where it was.
 
 The paper's claim is that CG flies shorter. With the shipped predictor the gain shows on one
-dead-end preset, ``dead_end_wide`` (7.2 % shorter over 10 seeds in the `dead_ends` study, the only
+dead-end preset, ``dead_end_wide`` (7.4 % shorter over 10 seeds in the `dead_ends` study, the only
 preset where the interval excludes 0; the others are within 0.5 %: the predictor does not foresee
 a trap it has not seen), so this file holds what is measured: cg succeeds as often as cn there
 and its paired mean path is shorter by at least a margin. A ``cg_truth`` flight (the ceiling
@@ -11,7 +11,7 @@ run in parallel by the sweep machinery on 2 workers); flights are deterministic 
 numbers are reproducible and a regression shows as a number. Path lengths are compared over the
 seeds both planners finish (paired), so a failure of one does not bias the other's mean.
 Budget: PRESETS x SEEDS x 2 = 20 flights, ~250 s of CPU (cg flights dominate: ~40 diffusion
-predictions of ~0.2 s each per flight), ~2.5 min on 2 free cores, ~7 min on loaded ones.
+predictions of ~0.06-0.1 s each per flight), ~2 min on 2 free cores, ~5 min on loaded ones.
 """
 
 from __future__ import annotations
@@ -29,14 +29,16 @@ from cgsim.world.presets import load_world
 pytestmark = pytest.mark.slow
 
 PRESETS = ["dead_end_wide"]
-"""The preset where cg flies shorter than cn (paired over seeds 0-9: cg 36.9 m vs cn 39.7 m with
-the shipped predictor and planners/cg.toml; 37.1 m with confidence_threshold 0.5, 37.3 vs 39.8 m
-with the predictor before it). One preset keeps this file within its budget."""
+"""The preset where cg flies shorter than cn (paired over seeds 0-9: cg 36.9 m vs cn 39.8 m with
+the shipped predictor and planners/cg.toml, 4 sampler steps; 36.9 vs 39.7 m with 8 steps on another
+machine; 37.1 m with confidence_threshold 0.5, 37.3 vs 39.8 m with the predictor before it). One
+preset keeps this file within its budget."""
 SEEDS = 10
 MIN_PAIRED_GAIN_M = 1.0
-"""cg's paired mean path must be shorter than cn's by at least this (measured 2.87 m with the
-shipped predictor and planner, 2.64 m at confidence_threshold 0.5, 2.46 m with the predictor
-before it; an older one gave 0.2-1.1 m, so a weaker predictor fails here)."""
+"""cg's paired mean path must be shorter than cn's by at least this (measured 2.93 m with the
+shipped predictor and planner, 2.87 m with 8 sampler steps, 2.64 m at confidence_threshold 0.5,
+2.46 m with the predictor before it; an older one gave 0.2-1.1 m, so a weaker predictor fails
+here)."""
 
 STUDY = """name = "cg_regression"
 planners = ["cn", "cg"]

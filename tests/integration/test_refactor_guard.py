@@ -4,8 +4,10 @@
 the "one way to do each thing" refactor. A pure refactor must reproduce every number; a deliberate
 behaviour change updates the file in the same commit and says so. Re-recorded on purpose: for the
 ESS-banded sampling layer, then for the navigation fixes (goal clearance cap, grid search behind
-RRT*, no hook on short final spans, the progress watchdog), and for each shipped predictor
-checkpoint (the cg case).
+RRT*, no hook on short final spans, the progress watchdog), for each shipped predictor
+checkpoint and for the cg preset's 4 sampler steps (the cg case: 90.9053 m, against 90.9051 m
+recorded with 8 steps on another machine; the belief's probabilities do not depend on the step
+count).
 
 Flights are deterministic per seed on one machine and software stack, but not bit for bit across
 machines: the same code and seed on another machine gave ``dead_end`` cn seed 1 26.2841 m
