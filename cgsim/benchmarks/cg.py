@@ -68,9 +68,7 @@ def _prediction(repeats: int) -> dict[str, Any]:
     from cgsim.mapping.context import ContextMap
     from cgsim.mapping.raycast import raycast_grid
     from cgsim.planning import load_planner_config
-    from cgsim.planning.cg_provider import CgProviderConfig, prediction_windows
-    from cgsim.predict import make_predictor
-    from cgsim.tables import from_table
+    from cgsim.planning.cg_provider import make_cg_provider, prediction_windows
     from cgsim.world.presets import load_world
 
     world = load_world(WORLD)
@@ -81,10 +79,10 @@ def _prediction(repeats: int) -> dict[str, Any]:
         o = np.array([x, world.start_xy[1]])
         r, hit = raycast_grid(world.map, o, angles, 4.0)
         ctx.integrate_beams(o, o + r[:, None] * dirs, hit)
-    options = load_planner_config("cg").provider_options  # the preset's window, K and sampler
-    cfg = from_table(CgProviderConfig, options, CgProviderConfig.where, CgProviderConfig.prefix)
+    # the preset's window, K and sampler steps, and the predictor its flights use
+    provider = make_cg_provider(**load_planner_config("cg").provider_options)
+    cfg, predictor = provider.config, provider.predictor
     (region,) = prediction_windows(ctx, o, np.asarray(world.goal_xy), cfg)
-    predictor = make_predictor(cfg.predictor, **cfg.predictor_options)
     rng = np.random.default_rng(0)
     predictor.predict(ctx, region, cfg.k, rng)  # warm-up (first call allocates)
     times = []
