@@ -13,7 +13,11 @@ the trap's surroundings, and the probe counts:
   ``margin_m``);
 - **seen_wall_fraction**: how much of the trap's wall the context had already observed, i.e.
   what the predictor had to go on (from 2-4 m before the mouth with the 4 m sensor, little more
-  than the tips of the U's arms).
+  than the tips of the U's arms);
+- **by_reach_m**: the same scores by how far an unseen cell lies from the nearest observed cell
+  (bands of ``reach_bands_m``: 0-1 m, 1-2 m, ...): how far past its context the predictor sees.
+  The flights' ceiling reference with the true map only that near observed cells
+  (``cg_truth`` with ``predicted_reach_m``, docs/cg.md) says how far it would have to.
 
 The trap is the obstacle the start-goal line meets first (its 8-connected component of the true
 map); the mouth is where that line enters the trap's bounding box. Counts are pooled over the
@@ -59,6 +63,8 @@ class ApproachProbeConfig:
     max_range_m: float = 4.0
     margin_m: float = 2.0
     """Scored region: the trap's bounding box grown by this much (clipped to the map)."""
+    reach_bands_m: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0)
+    """Upper edges of the distance-from-context bands of ``by_reach_m`` (a last band beyond)."""
 
 
 @dataclass(frozen=True)
@@ -95,7 +101,7 @@ class _Counts:
         for key in vars(self):
             setattr(self, key, getattr(self, key) + getattr(other, key))
 
-    def summary(self) -> dict[str, float | int | None]:
+    def summary(self) -> dict[str, Any]:
         return {
             "predictions": self.n_predictions,
             "unseen_wall_cells": self.unseen_wall,
@@ -155,11 +161,14 @@ def approach_context(world: World, stop_xy: np.ndarray, cfg: ApproachProbeConfig
 def probe_world(
     predictor: MapPredictor, world: World, cfg: ApproachProbeConfig | None = None
 ) -> dict:
-    """Recall and precision of ``predictor`` on one dead end: per distance and pooled."""
+    """Recall and precision of ``predictor`` on one dead end: per distance, pooled, and pooled by
+    distance from the context."""
     return _probe(predictor, world, cfg or ApproachProbeConfig())[0]
 
 
-def _probe(predictor: MapPredictor, world: World, cfg: ApproachProbeConfig) -> tuple[dict, _Counts]:
+def _probe(
+    predictor: MapPredictor, world: World, cfg: ApproachProbeConfig
+) -> tuple[dict, _Counts, dict[str, _Counts]]:
     trap = find_trap(world, cfg.margin_m)
     start = np.asarray(world.start_xy, float)
     to_mouth = trap.mouth_xy - start
@@ -167,7 +176,9 @@ def _probe(predictor: MapPredictor, world: World, cfg: ApproachProbeConfig) -> t
     unit = to_mouth / max(length, 1e-9)
     truth = world.map.occupied[trap.region]
     walls = trap.walls[trap.region]
+    bands = _band_names(cfg.reach_bands_m)
     pooled, by_distance = _Counts(), {}
+    pooled_bands = {name: _Counts() for name in bands}
     for d in cfg.distances_m:
         if d >= length:
             raise ConfigError(
@@ -181,11 +192,18 @@ def _probe(predictor: MapPredictor, world: World, cfg: ApproachProbeConfig) -> t
                 f"{stop_xy[1]:.2f}) m, is inside an obstacle: no flight stops there (distances_m)"
             )
         ctx = approach_context(world, stop_xy, cfg)
+        known = ctx.known[trap.region]
+        band_of = _reach_band(ctx, cfg.reach_bands_m)[trap.region]
         counts = _Counts()
         for seed in range(cfg.seeds):
             rng = np.random.default_rng(seed)
             pred = predictor.predict(ctx, trap.region, cfg.k, rng)
-            counts.add(_score(pred.prob, pred.samples, ctx.known[trap.region], truth, walls, cfg))
+            counts.add(_score(pred.prob, pred.samples, known, truth, walls, cfg))
+            for i, name in enumerate(bands):
+                in_band = band_of == i  # unobserved cells only: observed ones have no band
+                pooled_bands[name].add(
+                    _score(pred.prob, pred.samples, ~in_band, truth, walls & in_band, cfg)
+                )
         by_distance[f"{d:g}"] = counts.summary()
         pooled.add(counts)
     result = {
@@ -193,8 +211,9 @@ def _probe(predictor: MapPredictor, world: World, cfg: ApproachProbeConfig) -> t
         "wall_cells": int(trap.walls.sum()),
         "by_distance_m": by_distance,
         "pooled": pooled.summary(),
+        "by_reach_m": _band_summaries(pooled_bands),
     }
-    return result, pooled
+    return result, pooled, pooled_bands
 
 
 def approach_probe(
@@ -213,11 +232,14 @@ def approach_probe(
         "worlds": {},
     }
     total = _Counts()
+    total_bands = {name: _Counts() for name in _band_names(cfg.reach_bands_m)}
     for world in worlds:
-        result, counts = _probe(predictor, world, cfg)
+        result, counts, bands = _probe(predictor, world, cfg)
         total.add(counts)
+        for name, band in bands.items():
+            total_bands[name].add(band)
         out["worlds"][world.name] = result
-    out["all"] = total.summary()
+    out["all"] = total.summary() | {"by_reach_m": _band_summaries(total_bands)}
     return out
 
 
@@ -280,6 +302,30 @@ def _score(
         wall_sample=int(unseen_wall.sum()) * k,
         n_predictions=1,
     )
+
+
+def _band_names(edges_m: tuple[float, ...]) -> list[str]:
+    """``(1, 2)`` -> ``["0-1", "1-2", ">2"]`` (metres from the nearest observed cell)."""
+    if not edges_m or any(b <= a for a, b in zip((0.0, *edges_m), edges_m, strict=False)):
+        raise ConfigError(f"reach_bands_m must be increasing and > 0, got {edges_m}")
+    lows = (0.0, *edges_m)
+    return [f"{a:g}-{b:g}" for a, b in zip(lows, edges_m, strict=False)] + [f">{edges_m[-1]:g}"]
+
+
+def _reach_band(ctx: ContextMap, edges_m: tuple[float, ...]) -> np.ndarray:
+    """(H, W) int: each unobserved cell's band by its distance to the nearest observed cell (as
+    ``predicted_reach_m`` measures it); -1 on observed cells."""
+    dist_m = ndimage.distance_transform_edt(~ctx.known) * ctx.resolution_m
+    band = np.searchsorted(np.asarray(edges_m, float), dist_m, side="left")
+    return np.where(ctx.known, -1, band)
+
+
+def _band_summaries(bands: dict[str, _Counts]) -> dict[str, dict[str, Any]]:
+    """Per band: the scores without ``seen_wall_fraction`` (a band holds no observed cell)."""
+    return {
+        name: {k: v for k, v in counts.summary().items() if k != "seen_wall_fraction"}
+        for name, counts in bands.items()
+    }
 
 
 def _ratio(num: int, den: int) -> float | None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from cgsim.experiments.paired_table import table as paired_table
 from cgsim.experiments.suite_table import split_of
 from cgsim.experiments.suite_table import table as suite_table
@@ -63,3 +65,14 @@ def test_paired_table_pairs_by_revealed_fraction_and_groups_by_family_or_fractio
     assert "| 25.0 | 25.0 | 0.00 [" in by_ic[1]  # 40 % never paired with 0 %
     (by_family,) = paired_table(rows, by="family").splitlines()[2:]
     assert by_family.startswith("| dead_end | 4 | 4/4 | 4/4 |")
+
+
+def test_paired_table_compares_any_planner_of_the_sweep_with_cn():
+    rows = [_row("dead_end", "cn", 0, True, 30.0), _row("dead_end", "cg", 0, True, 29.0),
+            _row("dead_end", "cg_truth_r2", 0, True, 24.0)]
+    header, _, line = paired_table(rows, planner="cg_truth_r2").splitlines()
+    assert "| cg_truth_r2 path (m) |" in header and "| cg_truth_r2 - cn path, paired" in header
+    assert "| 30.0 | 24.0 | -6.00 [" in line
+    flown = r"planners flown: \['cg', 'cg_truth_r2', 'cn'\]"
+    with pytest.raises(ValueError, match=rf"no 'cg_variant' flights to pair; {flown}"):
+        paired_table(rows, planner="cg_variant")

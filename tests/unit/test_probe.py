@@ -5,6 +5,8 @@ unknown-as-free) and the nearest-cell fill. Grid ray casts only (no MuJoCo, no t
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,27 @@ def test_probe_of_the_diffusion_model_with_the_cg_presets_sampler_steps(tmp_path
     assert report["sampler_steps"] == 4
     assert (tmp_path / "approach_probe.json").exists()
     assert 0.0 <= report["all"]["recall_sample"] <= 1.0
+
+
+def test_scores_by_distance_from_the_context_partition_the_unseen_cells(worlds):
+    truth = make_predictor("truth")
+    world = worlds["dead_end_deep"]
+    truth.reset(world.map)
+    result = probe_world(truth, world, FAST)
+    bands = result["by_reach_m"]
+    assert list(bands) == ["0-1", "1-2", "2-3", "3-4", ">4"]
+    assert sum(b["unseen_wall_cells"] for b in bands.values()) == (
+        result["pooled"]["unseen_wall_cells"]
+    )
+    assert all(b["predictions"] == result["pooled"]["predictions"] for b in bands.values())
+    for band in bands.values():
+        if band["unseen_wall_cells"]:
+            assert band["recall_mean"] == band["precision_mean"] == 1.0
+    free = approach_probe(make_predictor("unknown_as_free"), [world], FAST)["all"]["by_reach_m"]
+    assert [b["recall_mean"] for b in free.values() if b["unseen_wall_cells"]] == [0.0] * 5
+
+
+def test_reach_bands_must_increase(worlds):
+    cfg = replace(FAST, reach_bands_m=(2.0, 1.0))
+    with pytest.raises(ConfigError, match="reach_bands_m"):
+        probe_world(make_predictor("nearest"), worlds["dead_end"], cfg)
