@@ -32,9 +32,12 @@ from cgsim.run.flight import FlightRequest, fly
 
 GUARD = json.loads((Path(__file__).parents[1] / "data" / "refactor_guard.json").read_text())
 VOLATILE = {"wall_time_s", "real_time_factor"}
-TOLERANCE = {"ess_median": 0.05}
+TOLERANCE = {"ess_median": 0.05, "min_clearance_m": 0.15}
 """Relative tolerance per measured value (default ``DEFAULT_TOLERANCE``); a flight that ends on
-the time limit (trapped, wandering) diverges most and gets ``TIMEOUT_TOLERANCE``."""
+the time limit (trapped, wandering) diverges most and gets ``TIMEOUT_TOLERANCE``. The minimum
+clearance is one instant of a flight, the closest pass by one corner: the long cg flight in
+``rooms`` (99 s, ~990 replans) gave 0.300 m on another machine against the recorded 0.347 m,
+with its path within 0.3 % (90.71 against 90.91 m) and every other value within 1 %."""
 DEFAULT_TOLERANCE = 0.02
 TIMEOUT_TOLERANCE = 0.10
 SHARED_WORLDS = {"berlin_crop"}
