@@ -16,6 +16,8 @@ predictions of ~0.06-0.1 s each per flight), ~2 min on 2 free cores, ~5 min on l
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -122,3 +124,19 @@ def test_cg_with_a_perfect_predictor_flies_near_the_shortest_path():
     # measured 23.60 m against a 23.04 m shortest path (SPL 0.976); cn flies 34.46 m
     assert summary["spl"] >= 0.9, summary
     assert summary["path_length_m"] < 27.0, summary
+
+
+def test_a_perfect_predictor_cut_at_2_m_past_the_context_gains_part_of_the_way():
+    """The ceiling by reach (docs/cg.md): ``cg_truth`` with the true map only within 2 m of an
+    observed cell, on the same ``dead_end_deep`` flight, lies between cn and the whole-window
+    reference: foresight 2 m past the 4 m sensor is worth part of the gain. One flight, ~3 s."""
+    config = load_planner_config("cg_truth")
+    config = dataclasses.replace(
+        config, provider_options={**config.provider_options, "predicted_reach_m": 2.0}
+    )
+    world = load_world("dead_end_deep")
+    result = run_episode(world, ItbrGuidance(config), EpisodeConfig(seed=0), planner_name="r2")
+    summary = result.summary()
+    assert summary["outcome"] == "goal"
+    # measured 30.25 m; the whole window 23.60 m, cn 35.51 m (same seed and machine)
+    assert 26.0 < summary["path_length_m"] < 33.5, summary
