@@ -71,12 +71,12 @@ def table(rows: list[dict[str, Any]], by: str = "world", planner: str = "cg") ->
             continue
         both = [k for k in keys if flights[k]["cn"]["success"] and flights[k][p]["success"]]
         cn = [flights[k]["cn"]["path_length_m"] for k in both]
-        cg = [flights[k][p]["path_length_m"] for k in both]
-        diff = mean_interval(np.subtract(cg, cn), method="bootstrap")
+        other = [flights[k][p]["path_length_m"] for k in both]
+        diff = mean_interval(np.subtract(other, cn), method="bootstrap")
         spl = [_spl(flights[k][p]) - _spl(flights[k]["cn"]) for k in keys]
         spl_diff = mean_interval(np.asarray(spl, float), method="bootstrap")
         cn_mean = float(np.mean(cn)) if cn else float("nan")
-        cg_mean = float(np.mean(cg)) if cg else float("nan")
+        other_mean = float(np.mean(other)) if other else float("nan")
         rel = f" ({100 * diff.value / np.mean(cn):+.1f} %)" if both else ""  # of cn's mean
         refs = []
         for reference in REFERENCES:
@@ -87,7 +87,7 @@ def table(rows: list[dict[str, Any]], by: str = "world", planner: str = "cg") ->
             f"| {group} | {len(keys)}"
             f" | {sum(flights[k]['cn']['success'] for k in keys)}/{len(keys)}"
             f" | {sum(flights[k][p]['success'] for k in keys)}/{len(keys)}"
-            f" | {_metres(cn_mean)} | {_metres(cg_mean)}"
+            f" | {_metres(cn_mean)} | {_metres(other_mean)}"
             f" | {diff.format()}{rel} | {spl_diff.format(3)} | {refs[0]} | {refs[1]} |"
         )
     return "\n".join(lines)

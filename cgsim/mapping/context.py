@@ -81,6 +81,13 @@ class ContextMap:
         """Area of all observed cells (free or occupied) in square metres."""
         return float(np.count_nonzero(self.known)) * self.resolution_m**2
 
+    def distance_to_observed_m(self) -> np.ndarray:
+        """(H, W) float: each cell's distance to the nearest observed cell, metres (0 on observed
+        cells): what ``predicted_reach_m`` and the approach probe's ``by_reach_m`` measure."""
+        from scipy import ndimage
+
+        return ndimage.distance_transform_edt(~self.known) * self.resolution_m
+
     def as_occupancy(self, unknown_as: bool = False) -> np.ndarray:
         """Boolean occupancy (H, W) with unknown cells read as ``unknown_as``."""
         return np.where(self.known, self.occupied, unknown_as)

@@ -221,7 +221,7 @@ class ContextGenerativeProvider:
             p = self.predictor.predict(ctx, region, self.config.k, self._rng)
             compute_s += time.perf_counter() - tick
             belief.update(p, known)
-        self._within_reach = _within_reach(known, ctx.resolution_m, self.config.predicted_reach_m)
+        self._within_reach = _within_reach(ctx, self.config.predicted_reach_m)
         prob = np.where(known, ctx.occupied, belief.occupancy()).astype(np.float32)
         self.last_prediction = CgPrediction(
             index=self.n_predictions,
@@ -237,13 +237,11 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = ctx.explored_area_m2
 
 
-def _within_reach(known: np.ndarray, resolution_m: float, reach_m: float) -> np.ndarray | bool:
+def _within_reach(ctx: ContextMap, reach_m: float) -> np.ndarray | bool:
     """Cells within ``reach_m`` of an observed cell (True everywhere when ``reach_m`` is 0)."""
     if reach_m <= 0:
         return True
-    from scipy import ndimage
-
-    return ndimage.distance_transform_edt(~known) * resolution_m <= reach_m
+    return ctx.distance_to_observed_m() <= reach_m
 
 
 def prediction_windows(

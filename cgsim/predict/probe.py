@@ -194,15 +194,15 @@ def _probe(
         ctx = approach_context(world, stop_xy, cfg)
         known = ctx.known[trap.region]
         band_of = _reach_band(ctx, cfg.reach_bands_m)[trap.region]
+        in_band = {name: band_of == i for i, name in enumerate(bands)}  # observed cells: none
         counts = _Counts()
         for seed in range(cfg.seeds):
             rng = np.random.default_rng(seed)
             pred = predictor.predict(ctx, trap.region, cfg.k, rng)
             counts.add(_score(pred.prob, pred.samples, known, truth, walls, cfg))
-            for i, name in enumerate(bands):
-                in_band = band_of == i  # unobserved cells only: observed ones have no band
+            for name, mask in in_band.items():
                 pooled_bands[name].add(
-                    _score(pred.prob, pred.samples, ~in_band, truth, walls & in_band, cfg)
+                    _score(pred.prob, pred.samples, ~mask, truth, walls & mask, cfg)
                 )
         by_distance[f"{d:g}"] = counts.summary()
         pooled.add(counts)
@@ -315,8 +315,7 @@ def _band_names(edges_m: tuple[float, ...]) -> list[str]:
 def _reach_band(ctx: ContextMap, edges_m: tuple[float, ...]) -> np.ndarray:
     """(H, W) int: each unobserved cell's band by its distance to the nearest observed cell (as
     ``predicted_reach_m`` measures it); -1 on observed cells."""
-    dist_m = ndimage.distance_transform_edt(~ctx.known) * ctx.resolution_m
-    band = np.searchsorted(np.asarray(edges_m, float), dist_m, side="left")
+    band = np.searchsorted(np.asarray(edges_m, float), ctx.distance_to_observed_m(), side="left")
     return np.where(ctx.known, -1, band)
 
 
