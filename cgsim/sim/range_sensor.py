@@ -15,7 +15,7 @@ geoms are not), and the drone's body is excluded explicitly as well.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 import mujoco
@@ -130,7 +130,13 @@ MULTIRANGER = RangeSensorConfig(
 )
 """Crazyflie Multi-ranger deck: front, back, left, right and up beams, 4 m."""
 
-SENSOR_PRESETS: dict[str, RangeSensorConfig] = {c.name: c for c in (PLANAR_360, MULTIRANGER)}
+PLANAR_360_8M = replace(PLANAR_360, name="planar_360_8m", max_range_m=8.0)
+"""The same lidar with twice the range: a sensor whose context reaches a dead end's arms
+before the drone reaches its mouth (docs/cg.md, the sensor-range study)."""
+
+SENSOR_PRESETS: dict[str, RangeSensorConfig] = {
+    c.name: c for c in (PLANAR_360, PLANAR_360_8M, MULTIRANGER)
+}
 
 
 @dataclass
