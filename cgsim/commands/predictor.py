@@ -68,6 +68,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "contexts stop (default 4,3,2; 0 = at the mouth, negative = inside the trap), "
         "e.g. --probe-distances=0,-1",
     )
+    e.add_argument(
+        "--probe-range-m",
+        type=float,
+        help="with --probe approach: range of the 360-beam scans that sense the contexts "
+        "(default 4, the planar_360 sensor's; planar_360_8m: 8)",
+    )
     e.set_defaults(func=_eval)
 
     c = psub.add_parser(
@@ -128,8 +134,16 @@ def _eval(args: argparse.Namespace) -> int:
         raise ConfigError(f"--k (samples per prediction) must be in 1..{MAX_K}, got {args.k}")
     if args.tiles < 1:
         raise ConfigError(f"--tiles must be >= 1, got {args.tiles}")
-    if args.probe_distances is not None and args.probe != "approach":
-        raise ConfigError("--probe-distances needs --probe approach")
+    for flag, value in (
+        ("--probe-distances", args.probe_distances),
+        ("--probe-range-m", args.probe_range_m),
+    ):
+        if value is not None and args.probe != "approach":
+            raise ConfigError(f"{flag} needs --probe approach")
+    if args.probe_range_m is not None and not (
+        math.isfinite(args.probe_range_m) and args.probe_range_m > 0
+    ):
+        raise ConfigError(f"--probe-range-m must be a number > 0, got {args.probe_range_m}")
     if not (math.isfinite(args.reveal) and 0.0 <= args.reveal <= 1.0):
         raise ConfigError(
             f"--reveal (fraction of each tile revealed) must be in [0, 1], got {args.reveal}"
@@ -145,6 +159,7 @@ def _eval(args: argparse.Namespace) -> int:
             args.out,
             distances_m=args.probe_distances,
             sampler_steps=args.sampler_steps,
+            max_range_m=args.probe_range_m,
         )
         print(strict_json.dumps(report["all"], indent=2))
         return 0

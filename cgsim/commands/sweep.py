@@ -33,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planners", help="comma-separated planners, replacing the study's list")
     p.add_argument("--seeds", type=int, help="number of seeds (0..N-1), replacing the study's")
     p.add_argument(
+        "--sensor",
+        help="sensor preset replacing the study's (results default to "
+        "logs/sweeps/<study>_<sensor>.jsonl)",
+    )
+    p.add_argument(
         "--retry-errors", action="store_true", help="fly again the episodes recorded as errors"
     )
     p.add_argument("--max-episodes", type=int, help="stop after this many new episodes")
@@ -62,7 +67,11 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--planners: no planner names in {args.planners!r}")
     if args.seeds is not None:
         config.seeds = list(range(args.seeds))
-    out = Path(args.out) if args.out else default_results_path(config.name)
+    results_name = config.name
+    if args.sensor is not None and args.sensor != config.sensor:
+        config.sensor = args.sensor
+        results_name = f"{config.name}_{args.sensor}"  # one sensor per results file
+    out = Path(args.out) if args.out else default_results_path(results_name)
     if args.dry_run:
         specs = plan_episodes(config)
         done = done_keys(out, args.retry_errors)
@@ -97,6 +106,12 @@ copy of the flight stack); a Ray cluster's size is set by the cluster, not by --
 
 
 def _check_numbers(args: argparse.Namespace) -> None:
+    from cgsim.commands.fly import SENSORS  # the presets' names, without loading physics
+
+    if args.sensor is not None and args.sensor not in SENSORS:
+        raise ConfigError(
+            f"--sensor: unknown sensor preset {args.sensor!r} (known: {', '.join(SENSORS)})"
+        )
     most_workers = WORKERS_PER_CPU * (os.cpu_count() or 1)
     for flag, value, least, most in (
         ("--workers", args.workers, 1, most_workers if args.ray in (None, "local") else None),

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from cgsim.experiments.results import latest_rows, read_rows
+from cgsim.experiments.results import latest_rows, one_sensor, read_rows
 from cgsim.experiments.stats import mean_interval
 
 REFERENCES = ("cg_truth", "oracle")
@@ -42,7 +42,9 @@ def table(rows: list[dict[str, Any]], by: str = "world", planner: str = "cg") ->
         raise ValueError(f"by must be one of {GROUPINGS}, got {by!r}")
     flights: dict[PairKey, dict[str, dict]] = defaultdict(dict)
     families: dict[PairKey, str] = {}
-    for row in latest_rows(rows):
+    rows = latest_rows(rows)
+    one_sensor(rows)
+    for row in rows:
         s = row.get("summary") or {}
         if s:
             cfg = row["config"]

@@ -68,6 +68,19 @@ def latest_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return list(by_key.values())
 
 
+def one_sensor(rows: list[dict[str, Any]]) -> str | None:
+    """The sensor every row was flown with (None for no rows). A file holding flights of more than
+    one sensor raises ValueError: a table pairs and pools flights by world and seed, and would mix
+    the sensors' contexts."""
+    sensors = sorted({str(row.get("config", {}).get("sensor", "planar_360")) for row in rows})
+    if len(sensors) > 1:
+        raise ValueError(
+            f"flights of {len(sensors)} sensors {sensors} in one file: sweep each sensor to its "
+            "own --out and table them apart"
+        )
+    return sensors[0] if sensors else None
+
+
 def done_keys(path: str | Path, retry_errors: bool = False) -> set[str]:
     """Keys to skip on resume: every recorded episode, or only the successful runs with
     ``retry_errors`` (an episode that raised is then flown again)."""

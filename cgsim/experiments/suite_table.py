@@ -14,7 +14,7 @@ from collections import defaultdict
 from typing import Any
 
 from cgsim.experiments.aggregate import planner_sort_key, row_family, row_planner
-from cgsim.experiments.results import latest_rows, read_rows
+from cgsim.experiments.results import latest_rows, one_sensor, read_rows
 from cgsim.experiments.stats import mean_interval, wilson_interval
 
 SPLITS = (("heldout", "held out (never tuned on)"), ("tune", "tuned on"))
@@ -30,7 +30,9 @@ def split_of(world_name: str) -> str:
 
 def table(rows: list[dict[str, Any]]) -> str:
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
-    for row in latest_rows(rows):
+    rows = latest_rows(rows)
+    one_sensor(rows)
+    for row in rows:
         summary = row.get("summary") or {}
         split = split_of(str(summary.get("world") or row.get("config", {}).get("world", "")))
         groups[(split, row_family(row), row_planner(row))].append(row)
@@ -61,7 +63,10 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", help="results JSONL of `cgsim sweep real_maps`")
     args = ap.parse_args(argv)
-    print(table(read_rows(args.results)))
+    try:
+        print(table(read_rows(args.results)))
+    except ValueError as exc:
+        raise SystemExit(f"{args.results}: {exc}") from None
 
 
 if __name__ == "__main__":

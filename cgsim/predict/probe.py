@@ -229,6 +229,7 @@ def approach_probe(
         "seeds": cfg.seeds,
         "threshold": cfg.threshold,
         "distances_m": list(cfg.distances_m),
+        "max_range_m": cfg.max_range_m,
         "worlds": {},
     }
     total = _Counts()
@@ -250,12 +251,14 @@ def run_approach_probe(
     presets: tuple[str, ...] = DEAD_ENDS,
     distances_m: tuple[float, ...] | None = None,
     sampler_steps: int | None = None,
+    max_range_m: float | None = None,
 ) -> dict:
     """The probe of a diffusion checkpoint (default: the committed one) on the dead-end presets,
     torch on one thread (as flights run); with ``out_dir`` also written to
     ``<out_dir>/approach_probe.json`` (strict JSON). ``distances_m``: as
     :attr:`ApproachProbeConfig.distances_m` (default 4, 3, 2 m before the mouth);
-    ``sampler_steps``: reverse steps per sample (None: the checkpoint's)."""
+    ``sampler_steps``: reverse steps per sample (None: the checkpoint's); ``max_range_m``: the
+    scans' range (None: :attr:`ApproachProbeConfig.max_range_m`, the flights' 4 m sensor)."""
     import torch
 
     from cgsim.predict.diffusion import DiffusionPredictor
@@ -267,6 +270,8 @@ def run_approach_probe(
     cfg = ApproachProbeConfig(k=k)
     if distances_m is not None:
         cfg = replace(cfg, distances_m=tuple(distances_m))
+    if max_range_m is not None:
+        cfg = replace(cfg, max_range_m=float(max_range_m))
     report = approach_probe(predictor, [load_world(p) for p in presets], cfg)
     report["checkpoint"] = str(checkpoint) if checkpoint else "committed"
     report["sampler_steps"] = predictor.sampler_cfg.steps

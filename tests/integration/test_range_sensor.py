@@ -16,7 +16,13 @@ from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.raycast import raycast_grid
 from cgsim.sim import constants as C
-from cgsim.sim.range_sensor import MULTIRANGER, PLANAR_360, RangeSensor
+from cgsim.sim.range_sensor import (
+    MULTIRANGER,
+    PLANAR_360,
+    PLANAR_360_8M,
+    SENSOR_PRESETS,
+    RangeSensor,
+)
 from cgsim.sim.scene import build_model
 from cgsim.world.generators import generate
 from cgsim.world.grid import OccupancyMap
@@ -226,3 +232,19 @@ def test_grid_raycast_agrees_with_the_mujoco_sensor(street):
     assert (d <= RES).mean() >= 0.99  # measured 1.0
     assert np.median(d) < 1e-6  # measured 4e-16 (max 4e-14): the same faces, float error only
     assert np.concatenate(hit_agree).mean() >= 0.99  # measured 1.0
+
+
+def test_the_long_range_lidar_sees_the_wall_the_standard_one_cannot(walls):
+    _, model, data = walls
+    _set_pose(model, data, [6.0, 6.0, 1.0])
+    dirs = PLANAR_360.beam_dirs_b()
+    south = int(np.argmin(np.linalg.norm(dirs - [0, -1, 0], axis=1)))
+    standard = RangeSensor(model, PLANAR_360).scan(data, None)
+    long_range = RangeSensor(model, PLANAR_360_8M).scan(data, None)
+    assert not standard.hit[south] and standard.ranges_m[south] == PLANAR_360.max_range_m
+    assert long_range.hit[south]  # the map's south boundary, 6 m away
+    assert long_range.ranges_m[south] == pytest.approx(6.0, abs=0.05)
+    east = int(np.argmin(np.linalg.norm(dirs - [1, 0, 0], axis=1)))
+    assert long_range.ranges_m[east] == pytest.approx(standard.ranges_m[east], abs=1e-9)
+    assert SENSOR_PRESETS["planar_360_8m"] == replace(PLANAR_360, name="planar_360_8m",
+                                                      max_range_m=8.0)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
+from cgsim.experiments.paired_table import main as paired_main
 from cgsim.experiments.paired_table import table as paired_table
+from cgsim.experiments.suite_table import main as suite_main
 from cgsim.experiments.suite_table import split_of
 from cgsim.experiments.suite_table import table as suite_table
 
@@ -76,3 +80,20 @@ def test_paired_table_compares_any_planner_of_the_sweep_with_cn():
     flown = r"planners flown: \['cg', 'cg_truth_r2', 'cn'\]"
     with pytest.raises(ValueError, match=rf"no 'cg_variant' flights to pair; {flown}"):
         paired_table(rows, planner="cg_variant")
+
+
+def test_both_tables_refuse_a_file_that_mixes_sensors(tmp_path, capsys):
+    rows = [_row("dead_end", "cn", 0, True, 30.0), _row("dead_end", "cg", 0, True, 29.0)]
+    long_range = _row("dead_end", "cn", 0, True, 24.0)
+    long_range["key"] += "|8m"
+    long_range["config"]["sensor"] = "planar_360_8m"  # rows without one are planar_360's
+    mixed = r"flights of 2 sensors \['planar_360', 'planar_360_8m'\] in one file"
+    for make in (paired_table, suite_table):
+        make(rows)  # one sensor: fine
+        with pytest.raises(ValueError, match=mixed):
+            make([*rows, long_range])
+    path = tmp_path / "mixed.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in [*rows, long_range]))
+    for main in (paired_main, suite_main):
+        with pytest.raises(SystemExit, match=f"{path}: flights of 2 sensors"):
+            main([str(path)])

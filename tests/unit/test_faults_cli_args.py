@@ -8,6 +8,8 @@ folder or checkpoint behind.
 from __future__ import annotations
 
 import hashlib
+import json
+from pathlib import Path
 
 import pytest
 
@@ -99,6 +101,9 @@ def test_training_leaves_the_shipped_checkpoint_alone_unless_told(tmp_path, caps
         (["--k", "100000"], "got 100000"),
         (["--tiles", "0"], "--tiles must be >= 1, got 0"),
         (["--probe-distances=0,-1"], "--probe-distances needs --probe approach"),
+        (["--probe-range-m", "8"], "--probe-range-m needs --probe approach"),
+        (["--probe", "approach", "--probe-range-m", "0"], "--probe-range-m must be a number > 0"),
+        (["--probe", "approach", "--probe-range-m", "nan"], "got nan"),
         (["--reveal", "1.5"], "--reveal (fraction of each tile revealed) must be in [0, 1]"),
         (["--reveal", "nan"], "got nan"),
         (["--reveal", "0.2", "--probe", "approach"], "it does not apply to --probe"),
@@ -121,6 +126,7 @@ def test_eval_numbers_are_checked_before_any_work(tmp_path, args, message, capsy
         (["--max-episodes=-11"], "--max-episodes must be >= 0, got -11"),
         (["--seeds", "0"], "--seeds must be >= 1, got 0"),
         (["--planners", ","], "--planners: no planner names"),
+        (["--sensor", "lidar_9000"], "--sensor: unknown sensor preset 'lidar_9000' (known: "),
     ],
 )
 def test_sweep_numbers_are_checked_before_any_work(tmp_path, args, message, capsys) -> None:
@@ -141,3 +147,12 @@ def test_sweep_options_check_their_numbers_in_code_too(tmp_path) -> None:
 def test_viewer_port_out_of_range(port, capsys) -> None:
     assert main(["view", "dead_end", "--port", port, "--no-block"]) == 2
     assert "port must be in 0..65535" in one_error_line(capsys, "view")
+
+
+def test_a_sweep_with_another_sensor_writes_its_own_results_file(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("CGSIM_LOGS", str(tmp_path))
+    assert main(["sweep", "smoke", "--dry-run", "--sensor", "planar_360_8m"]) == 0
+    planned = json.loads(capsys.readouterr().out)
+    assert Path(planned["out"]).name == "smoke_planar_360_8m.jsonl"  # never beside 4 m rows
+    assert main(["sweep", "smoke", "--dry-run", "--sensor", "planar_360"]) == 0  # the study's own
+    assert Path(json.loads(capsys.readouterr().out)["out"]).name == "smoke.jsonl"

@@ -168,3 +168,14 @@ def test_reach_bands_must_increase(worlds):
     cfg = replace(FAST, reach_bands_m=(2.0, 1.0))
     with pytest.raises(ConfigError, match="reach_bands_m"):
         probe_world(make_predictor("nearest"), worlds["dead_end"], cfg)
+
+
+def test_a_longer_sensor_range_reaches_the_wide_traps_arms_from_outside(worlds):
+    world = [worlds["dead_end_wide"]]  # arms 5.5 m either side of the approach line
+    free = make_predictor("unknown_as_free")
+    standard = approach_probe(free, world, replace(FAST, distances_m=(4.0, 2.0)))
+    long_range = approach_probe(free, world, replace(FAST, distances_m=(4.0, 2.0), max_range_m=8.0))
+    assert standard["max_range_m"] == 4.0 and long_range["max_range_m"] == 8.0
+    assert standard["all"]["seen_wall_fraction"] == 0.0  # out of a 4 m sensor's reach
+    assert long_range["all"]["seen_wall_fraction"] > 0.1
+    assert long_range["all"]["unseen_wall_cells"] < standard["all"]["unseen_wall_cells"]
