@@ -16,7 +16,7 @@ WORLD_HELP = (
     "world preset name (see `cgsim worlds`), world TOML, or map file "
     "(.yaml/.yml/.pgm/.map/.png/.npy)"
 )
-SENSORS = ("multiranger", "planar_360", "planar_360_8m")
+SENSORS = ("multiranger", "planar_360", "planar_360_6m", "planar_360_8m")
 """The sensor presets of ``cgsim.sim.range_sensor.SENSOR_PRESETS`` (stated here so that
 ``cgsim --help`` needs no physics; a test holds the two lists equal)."""
 
