@@ -140,3 +140,21 @@ def test_a_perfect_predictor_cut_at_2_m_past_the_context_gains_part_of_the_way()
     assert summary["outcome"] == "goal"
     # measured 30.25 m; the whole window 23.60 m, cn 35.51 m (same seed and machine)
     assert 26.0 < summary["path_length_m"] < 33.5, summary
+
+
+def test_with_the_8_m_lidar_the_dead_end_is_no_trap_for_cn():
+    """The sensor-range study (docs/cg.md): the sensor preset reaches the flight, and with twice
+    the range cn sees the U in time to go round it, so little is left for any predictor to gain
+    (over the four presets, 10 seeds: the oracle 9.4 % shorter than cn at 8 m, 30.9 % at 4 m).
+    Two flights of ``dead_end_deep``, seed 0, ~8 s."""
+    world = load_world("dead_end_deep")
+    paths = {}
+    for sensor in ("planar_360", "planar_360_8m"):
+        guidance = ItbrGuidance(load_planner_config("cn"))
+        config = EpisodeConfig(seed=0, sensor=sensor)
+        summary = run_episode(world, guidance, config, planner_name="cn").summary()
+        assert summary["outcome"] == "goal", (sensor, summary)
+        paths[sensor] = summary["path_length_m"]
+    # measured 35.51 m and 25.55 m; the oracle 22.52 m, the shortest path 23.04 m
+    assert paths["planar_360_8m"] < 28.5, paths
+    assert paths["planar_360"] - paths["planar_360_8m"] > 5.0, paths
