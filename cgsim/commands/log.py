@@ -39,9 +39,14 @@ def _info(args: argparse.Namespace) -> int:
         start = _dt.datetime.fromtimestamp(info["log_start_unix_ns"] / 1e9, _dt.UTC)
         print(f"  flown {start.isoformat(timespec='seconds')} (log times are wall clock)")
     run = info["run"] or {}
-    for key in ("world", "planner", "seed", "cgsim_version", "git_revision"):
-        if key in run:
-            print(f"  {key}: {run[key]}")
+    episode = run.get("episode") if isinstance(run.get("episode"), dict) else {}
+    for key, value in (
+        *((k, run.get(k)) for k in ("world", "planner", "seed")),
+        ("sensor", episode.get("sensor")),  # the flights' range sensor preset
+        *((k, run.get(k)) for k in ("cgsim_version", "git_revision")),
+    ):
+        if value is not None:
+            print(f"  {key}: {value}")
     if info["summary"]:
         brief = {k: v for k, v in info["summary"].items() if not isinstance(v, (dict, list))}
         print(f"  summary: {strict_json.dumps(brief)}")

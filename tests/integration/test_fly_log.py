@@ -114,6 +114,7 @@ def test_fly_cli_default_log_path_and_no_log(tmp_path, monkeypatch, capsys):
     assert cli_main(["log", "info", str(logs[0])]) == 0
     info = capsys.readouterr().out
     assert "complete" in info and "foxglove.SceneUpdate" in info and "planner: oracle" in info
+    assert "sensor: planar_360\n" in info  # the flight's sensor preset, from its metadata
 
     assert cli_main(["fly", "dead_end", "--planner", "oracle", "--no-log", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
