@@ -39,7 +39,8 @@ def _info(args: argparse.Namespace) -> int:
         start = _dt.datetime.fromtimestamp(info["log_start_unix_ns"] / 1e9, _dt.UTC)
         print(f"  flown {start.isoformat(timespec='seconds')} (log times are wall clock)")
     run = info["run"] or {}
-    episode = run.get("episode") if isinstance(run.get("episode"), dict) else {}
+    episode_meta = run.get("episode")
+    episode = episode_meta if isinstance(episode_meta, dict) else {}
     for key, value in (
         *((k, run.get(k)) for k in ("world", "planner", "seed")),
         ("sensor", episode.get("sensor")),  # the flights' range sensor preset
