@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy import ndimage
@@ -38,6 +38,7 @@ from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.raycast import raycast_grid
 from cgsim.predict.base import MapPredictor, Region
+from cgsim.tables import Checked, setting
 from cgsim.world.spec import World
 
 DEAD_ENDS = ("dead_end", "dead_end_cluttered", "dead_end_deep", "dead_end_wide")
@@ -45,23 +46,26 @@ DEAD_ENDS = ("dead_end", "dead_end_cluttered", "dead_end_deep", "dead_end_wide")
 
 
 @dataclass(frozen=True)
-class ApproachProbeConfig:
-    """What the approach probe flies and scores."""
+class ApproachProbeConfig(Checked):
+    """What the approach probe flies and scores (values checked as a config file's are)."""
+
+    where: ClassVar[str] = "approach probe"
 
     distances_m: tuple[float, ...] = (4.0, 3.0, 2.0)
     """How far before the trap's mouth each context stops (along the approach line); 0 is at
     the mouth, a negative distance that far past it, inside the trap."""
-    k: int = 4
+    k: int = setting(4, ge=1)
     """Samples per prediction."""
-    seeds: int = 3
+    seeds: int = setting(3, ge=1)
     """Sampling seeds per context (the contexts themselves are deterministic)."""
-    threshold: float = 0.5
+    threshold: float = setting(0.5, gt=0, le=1)
     """A cell counts as predicted occupied when the mean P(occupied) reaches this."""
-    step_m: float = 0.25
+    step_m: float = setting(0.25, gt=0)
     """Scan spacing along the approach (the flight scans every ~0.1 m at 1 m/s)."""
-    n_beams: int = 360
-    max_range_m: float = 4.0
-    margin_m: float = 2.0
+    n_beams: int = setting(360, ge=1)
+    max_range_m: float = setting(4.0, gt=0)
+    """Range of the scans (the flights' ``planar_360``: 4 m)."""
+    margin_m: float = setting(2.0, ge=0)
     """Scored region: the trap's bounding box grown by this much (clipped to the map)."""
     reach_bands_m: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0)
     """Upper edges of the distance-from-context bands of ``by_reach_m`` (a last band beyond)."""

@@ -179,3 +179,17 @@ def test_a_longer_sensor_range_reaches_the_wide_traps_arms_from_outside(worlds):
     assert standard["all"]["seen_wall_fraction"] == 0.0  # out of a 4 m sensor's reach
     assert long_range["all"]["seen_wall_fraction"] > 0.1
     assert long_range["all"]["unseen_wall_cells"] < standard["all"]["unseen_wall_cells"]
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("max_range_m", 0.0, "field 'max_range_m' = 0.0: must be > 0"),
+        ("k", 0, "field 'k' = 0: must be >= 1"),
+        ("threshold", 1.5, "field 'threshold' = 1.5: must be <= 1"),
+        ("step_m", float("nan"), "field 'step_m' = nan: must be a finite number"),
+    ],
+)
+def test_bad_probe_settings_are_config_errors_naming_the_field(field, value, message):
+    with pytest.raises(ConfigError, match=f"^approach probe: {message}"):
+        ApproachProbeConfig(**{field: value})
