@@ -59,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     if not args.config:
         raise ConfigError("give a study TOML file or a shipped study name (cgsim sweep --list)")
-    _check_numbers(args)  # before the study is read or any world built
+    _check_flags(args)  # before the study is read or any world built
     config = load_sweep_config(args.config)
     if args.planners is not None:
         config.planners = [p.strip() for p in args.planners.split(",") if p.strip()]
@@ -105,7 +105,7 @@ WORKERS_PER_CPU = 4
 copy of the flight stack); a Ray cluster's size is set by the cluster, not by --workers."""
 
 
-def _check_numbers(args: argparse.Namespace) -> None:
+def _check_flags(args: argparse.Namespace) -> None:
     from cgsim.commands.fly import SENSORS  # the presets' names, without loading physics
 
     if args.sensor is not None and args.sensor not in SENSORS:

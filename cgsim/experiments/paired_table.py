@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from cgsim.experiments.results import latest_rows, one_sensor, read_rows
+from cgsim.experiments.results import latest_rows, read_rows, require_one_sensor
 from cgsim.experiments.stats import mean_interval
 
 REFERENCES = ("cg_truth", "oracle")
@@ -43,7 +43,7 @@ def table(rows: list[dict[str, Any]], by: str = "world", planner: str = "cg") ->
     flights: dict[PairKey, dict[str, dict]] = defaultdict(dict)
     families: dict[PairKey, str] = {}
     rows = latest_rows(rows)
-    one_sensor(rows)
+    require_one_sensor(rows)
     for row in rows:
         s = row.get("summary") or {}
         if s:

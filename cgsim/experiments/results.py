@@ -68,17 +68,16 @@ def latest_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return list(by_key.values())
 
 
-def one_sensor(rows: list[dict[str, Any]]) -> str | None:
-    """The sensor every row was flown with (None for no rows). A file holding flights of more than
-    one sensor raises ValueError: a table pairs and pools flights by world and seed, and would mix
-    the sensors' contexts."""
+def require_one_sensor(rows: list[dict[str, Any]]) -> None:
+    """Raise ValueError when the rows hold flights of more than one sensor: a table pairs and
+    pools flights by world and seed, and would mix the sensors' contexts (a row without a sensor
+    is an older one, flown with ``planar_360``)."""
     sensors = sorted({str(row.get("config", {}).get("sensor", "planar_360")) for row in rows})
     if len(sensors) > 1:
         raise ValueError(
             f"flights of {len(sensors)} sensors {sensors} in one file: sweep each sensor to its "
             "own --out and table them apart"
         )
-    return sensors[0] if sensors else None
 
 
 def done_keys(path: str | Path, retry_errors: bool = False) -> set[str]:

@@ -14,7 +14,7 @@ from collections import defaultdict
 from typing import Any
 
 from cgsim.experiments.aggregate import planner_sort_key, row_family, row_planner
-from cgsim.experiments.results import latest_rows, one_sensor, read_rows
+from cgsim.experiments.results import latest_rows, read_rows, require_one_sensor
 from cgsim.experiments.stats import mean_interval, wilson_interval
 
 SPLITS = (("heldout", "held out (never tuned on)"), ("tune", "tuned on"))
@@ -31,7 +31,7 @@ def split_of(world_name: str) -> str:
 def table(rows: list[dict[str, Any]]) -> str:
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
     rows = latest_rows(rows)
-    one_sensor(rows)
+    require_one_sensor(rows)
     for row in rows:
         summary = row.get("summary") or {}
         split = split_of(str(summary.get("world") or row.get("config", {}).get("world", "")))

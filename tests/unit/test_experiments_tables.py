@@ -82,7 +82,7 @@ def test_paired_table_compares_any_planner_of_the_sweep_with_cn():
         paired_table(rows, planner="cg_variant")
 
 
-def test_both_tables_refuse_a_file_that_mixes_sensors(tmp_path, capsys):
+def test_both_tables_refuse_a_file_that_mixes_sensors(tmp_path):
     rows = [_row("dead_end", "cn", 0, True, 30.0), _row("dead_end", "cg", 0, True, 29.0)]
     long_range = _row("dead_end", "cn", 0, True, 24.0)
     long_range["key"] += "|8m"
