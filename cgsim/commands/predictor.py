@@ -25,6 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     t.add_argument("--resume", action="store_true", help="continue from train.run_dir/last.pt")
     t.add_argument(
+        "--init",
+        metavar="CHECKPOINT",
+        help="start a new run from this checkpoint's weights (fine-tuning: step 0, a fresh "
+        "optimiser; the [model] tables must match)",
+    )
+    t.add_argument(
         "--out",
         help="the checkpoint to write (default: train.out_dir/predictor.pt, logs/predictor/...)",
     )
@@ -114,6 +120,7 @@ def _train(args: argparse.Namespace) -> int:
         max_minutes=args.max_minutes,
         out_path=args.out,
         overwrite=args.overwrite,
+        init_from=args.init,
     )
     print(
         strict_json.dumps(

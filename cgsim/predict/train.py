@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from cgsim.errors import CheckpointError, ConfigError
 from cgsim.mapping.patches import reveal_square_patches
-from cgsim.predict.config import PredictorConfig, project_path
+from cgsim.predict.config import PredictorConfig, project_path, to_dict
 from cgsim.predict.dataset import TileSet, build_tileset
 from cgsim.predict.diffusion import (
     CHECKPOINT,
@@ -138,9 +138,19 @@ def output_checkpoint(
     return out
 
 
-def check_run(cfg: PredictorConfig, resume: bool, max_minutes: float | None) -> Path:
+def check_run(
+    cfg: PredictorConfig,
+    resume: bool,
+    max_minutes: float | None,
+    init_from: str | Path | None = None,
+) -> Path:
     """The checks of a training run that need no data (made before any work); returns the
     resumable checkpoint's path."""
+    if resume and init_from is not None:
+        raise ConfigError(
+            "predictor train: --resume and --init exclude each other (resume continues a run "
+            "with its optimiser; init starts a new run from another checkpoint's weights)"
+        )
     if max_minutes is not None and not (math.isfinite(max_minutes) and max_minutes > 0):
         raise ConfigError(f"--max-minutes must be a finite number > 0, got {max_minutes}")
     run_ckpt = project_path(cfg.train.run_dir) / "last.pt"
@@ -159,21 +169,27 @@ def train(
     progress: bool = True,
     out_path: str | Path | None = None,
     overwrite: bool = False,
+    init_from: str | Path | None = None,
 ) -> TrainResult:
     """Train (or resume) the predictor per ``cfg``; returns the losses and validation Brier.
 
     ``out_path``: the lean checkpoint (default ``train.out_dir/predictor.pt``); ``overwrite``
-    allows that to be the shipped one. Bad arguments raise before any data is built."""
+    allows that to be the shipped one. ``init_from``: a checkpoint whose weights a new run starts
+    from (fine-tuning: step 0, a fresh optimiser and schedule). Bad arguments raise before any
+    data is built."""
     tc = cfg.train
     out = output_checkpoint(cfg, out_path, overwrite)
-    run_ckpt = check_run(cfg, resume, max_minutes)
+    run_ckpt = check_run(cfg, resume, max_minutes, init_from)
     torch.set_num_threads(tc.threads)
     torch.manual_seed(tc.seed)
     device = default_device()
+    init_state = initial_weights(init_from, cfg, device) if init_from is not None else None
     data = build_tileset(cfg.data, cfg.model.tile, cfg.sampler.cell_m, "train", progress)
     val = build_tileset(cfg.data, cfg.model.tile, cfg.sampler.cell_m, "val", progress)
     val = val.subset(np.random.default_rng(0).permutation(len(val))[:256])
     net = DenoiserUNet(cfg.model).to(device)
+    if init_state is not None:
+        net.load_state_dict(init_state)
     ema = copy.deepcopy(net).eval()
     opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     rng = np.random.default_rng(tc.seed)
@@ -237,6 +253,20 @@ def train(
         json.dumps({**result.__dict__, "params": n_params(net)}, indent=2)
     )
     return result
+
+
+def initial_weights(path: str | Path, cfg: PredictorConfig, device: torch.device) -> dict:
+    """The (EMA) weights of checkpoint ``path`` to start a run from; CheckpointError when the
+    file is not a sound checkpoint or its network differs from ``cfg``'s ``[model]``."""
+    blob = read_checkpoint(path, device)
+    theirs = blob.get("config", {}).get("model") if isinstance(blob.get("config"), dict) else None
+    ours = to_dict(cfg)["model"]
+    if theirs != ours:
+        raise CheckpointError(
+            f"{path}: --init needs the same network: its field 'config.model' = {theirs!r}, "
+            f"this run's [model] = {ours!r}"
+        )
+    return blob["model"]
 
 
 def _save(cfg, net, ema, opt, step, losses, rng, brier, run_ckpt, out) -> None:

@@ -149,3 +149,41 @@ def test_cli_train_then_resume(tmp_path, capsys):
     blob = torch.load(tmp_path / "run/last.pt", weights_only=True)
     assert blob["step"] == 3 and len(blob["losses"]) == 2  # intervals ending at steps 2 and 3
     assert (tmp_path / "out/predictor.pt").is_file()
+
+
+def test_init_starts_a_new_run_from_another_checkpoints_weights(tmp_path):
+    first = tmp_path / "first"
+    train(tiny_config(first, steps=4, ckpt_every=2), progress=False)
+    start = torch.load(first / "out/predictor.pt", weights_only=True)["model"]
+
+    def almost_frozen(root: Path) -> PredictorConfig:  # a learning rate too small to move weights
+        path = write_config(root, steps=2, ckpt_every=2)
+        path.write_text(path.read_text().replace("batch = 4", "batch = 4\nlr = 1e-12"))
+        return load_config(path)
+
+    tuned = train(
+        almost_frozen(tmp_path / "tuned"), init_from=first / "out/predictor.pt", progress=False
+    )
+    assert tuned.steps == 2  # a new run: its own step count, not the first run's 4
+    got = torch.load(tmp_path / "tuned/out/predictor.pt", weights_only=True)["model"]
+    assert all(torch.allclose(got[k], start[k], atol=1e-6) for k in start)
+    # without --init the same run starts from fresh weights
+    train(almost_frozen(tmp_path / "fresh"), progress=False)
+    fresh = torch.load(tmp_path / "fresh/out/predictor.pt", weights_only=True)["model"]
+    assert not all(torch.allclose(fresh[k], start[k], atol=1e-6) for k in start)
+
+
+def test_init_refuses_another_network_and_resume(tmp_path, capsys):
+    first = tmp_path / "first"
+    train(tiny_config(first, steps=1, ckpt_every=1), progress=False)
+    other = write_config(tmp_path / "other", steps=1, ckpt_every=1)
+    other.write_text(other.read_text().replace("base_channels = 8", "base_channels = 16"))
+    with pytest.raises(CheckpointError, match=r"same network: its field 'config.model'"):
+        train(load_config(other), init_from=first / "out/predictor.pt", progress=False)
+    assert not (tmp_path / "other/cache").exists()  # refused before any data was built
+
+    config = write_config(tmp_path / "both", steps=1, ckpt_every=1)
+    argv = ["predictor", "train", "--config", str(config), "--resume", "--init", "x.pt"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--resume and --init exclude each other" in err[0]
