@@ -259,7 +259,8 @@ def initial_weights(path: str | Path, cfg: PredictorConfig, device: torch.device
     """The (EMA) weights of checkpoint ``path`` to start a run from; CheckpointError when the
     file is not a sound checkpoint or its network differs from ``cfg``'s ``[model]``."""
     blob = read_checkpoint(path, device)
-    theirs = blob.get("config", {}).get("model") if isinstance(blob.get("config"), dict) else None
+    config = blob.get("config")
+    theirs = config.get("model") if isinstance(config, dict) else None
     ours = to_dict(cfg)["model"]
     if theirs != ours:
         raise CheckpointError(
