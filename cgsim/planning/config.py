@@ -145,6 +145,14 @@ class RrtConfig(_Table):
     """When RRT* reaches no goal within ``iterations``, search the same valid cells for a
     shortest grid path (complete: narrow passages the sampling budget misses are found) before
     falling back to the straight link."""
+    look_ratio: float = setting(0.0, ge=0)
+    """Go and look instead of detouring round predicted walls (0 = off: a predicted wall always
+    holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly
+    that path when the detour it saves exceeds ``look_ratio`` x twice the distance along it to
+    the first predicted obstacle it meets: going there and back costs less than the detour, if
+    a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong)). That path
+    is also flown when it crosses no predicted obstacle and is shorter (the reused belief path
+    went stale when its predicted walls were observed free)."""
     k_nearest: bool = False
     """Rewire each new node over its k nearest tree nodes (OMPL's default) instead of the
     shrinking r-disc ball (Karaman and Frazzoli's RRT*): with the ball 1000 iterations cost

@@ -30,7 +30,7 @@ from cgsim.planning.field_cache import FieldCache, with_start_carved
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
 from cgsim.planning.providers import make_provider
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
-from cgsim.planning.rrt import GridPlanner, MeanPath
+from cgsim.planning.rrt import GridPlanner, MeanPath, distance_to_blocked_m, path_length_m
 from cgsim.planning.sampler import (
     DefaultPolicy,
     effective_sample_size,
@@ -67,6 +67,9 @@ class ItbrPlan:
     rrt_method: str
     """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it),
     'predicted_free' (no path on the belief map; found with predicted obstacles free),
+    'look' (through predicted obstacles: cheaper to go and see them than to detour round them,
+    ``rrt.look_ratio``), 'shorter' (found with predicted obstacles free, crosses none, and is
+    shorter than the reused belief path),
     'fallback' (goal not connected: the straight link) or 'rest'."""
     recovery: str = ""
     """The watchdog recovery in force ('fresh', 'relax', 'back_out'), '' normally."""
@@ -110,6 +113,10 @@ class ItbrGuidance:
         self._rng = np.random.default_rng(0)
         self._traj: PlanTrajectory | None = None
         self._prev_mean: MeanPath | None = None
+        self._prev_belief: MeanPath | None = None
+        """With ``rrt.look_ratio``: the latest path on the belief map (flown or not)."""
+        self._prev_look: MeanPath | None = None
+        """With ``rrt.look_ratio``: the latest path with predicted obstacles free."""
         self._boxes: BoxWorld | None = None
         self._fields = FieldCache()
         self.last_beta = config.sampler.beta
@@ -130,7 +137,7 @@ class ItbrGuidance:
         self._rng = rng
         self.provider.reset(world)
         self._traj = PlanTrajectory.hold(0.0, world.start_w)
-        self._prev_mean = None
+        self._prev_mean = self._prev_belief = self._prev_look = None
         self._fields.clear()
         m = world.map
         frame = m.frame
@@ -359,7 +366,22 @@ class ItbrGuidance:
                 inflated=with_start_carved(base, frame, inflation, start_xy),
             )
         reuse = cfg.rrt.reuse_valid_path and recovery is None
-        mean = self._solve(grid, self._prev_mean if reuse else None, iterations, seed)
+        looking = cfg.rrt.look_ratio > 0 and recovery is None
+        # when looking, the flown path may cross predicted walls: warm-start each search from
+        # its own latest path, not from the one flown
+        previous = (self._prev_belief if looking else self._prev_mean) if reuse else None
+        mean = self._solve(grid, previous, iterations, seed)
+        self._prev_belief = mean
+        if looking and mean.found and mean.method != "direct":
+            certain = occupied & (pm.reliability >= 0.5)
+            free_grid = (
+                grid
+                if np.array_equal(certain, occupied)
+                else GridPlanner(certain, frame, inflation, start_xy, goal_xy)
+            )
+            look = self._solve(free_grid, self._prev_look if reuse else None, iterations, seed)
+            self._prev_look = look
+            mean = self._go_and_look(mean, look, grid)
         if mean.method == "fallback":
             certain = occupied & (pm.reliability >= 0.5)
             if (certain != occupied).any():
@@ -369,6 +391,22 @@ class ItbrGuidance:
                     mean = dataclasses.replace(alternative, method="predicted_free")
         self._prev_mean = mean
         return mean
+
+    def _go_and_look(self, belief: MeanPath, look: MeanPath, belief_grid: GridPlanner) -> MeanPath:
+        """``look`` (planned with predicted obstacles free) instead of ``belief`` when it is
+        shorter and either crosses no predicted obstacle or saves more than ``look_ratio`` x the
+        round trip to the first one it meets (see ``RrtConfig.look_ratio``)."""
+        if not look.found:
+            return belief
+        saved = path_length_m(belief.path_xy) - path_length_m(look.path_xy)
+        if saved <= 0:
+            return belief
+        to_blocked = distance_to_blocked_m(look.path_xy, belief_grid)
+        if to_blocked is None:
+            return dataclasses.replace(look, method="shorter")
+        if saved > self.config.rrt.look_ratio * 2.0 * to_blocked:
+            return dataclasses.replace(look, method="look")
+        return belief
 
     def _solve(
         self, grid: GridPlanner, previous: MeanPath | None, iterations: int, seed: int

@@ -64,6 +64,28 @@ class MeanPath:
     time_s: float = 0.0
 
 
+def path_length_m(path_xy: np.ndarray) -> float:
+    """Length of a polyline (N, 2), metres."""
+    return float(np.linalg.norm(np.diff(np.asarray(path_xy, float), axis=0), axis=1).sum())
+
+
+def distance_to_blocked_m(path_xy: np.ndarray, grid: GridPlanner) -> float | None:
+    """Arc length along a polyline to its first point that ``grid`` calls blocked (sampled every
+    half cell), or None when the whole polyline is valid there."""
+    step = 0.5 * grid.frame.resolution_m
+    travelled = 0.0
+    p = np.asarray(path_xy, dtype=float)
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        seg = float(np.linalg.norm(b - a))
+        n = max(1, int(np.ceil(seg / step)))
+        for t in np.linspace(0.0, 1.0, n + 1):
+            x, y = a + (b - a) * t
+            if not grid.is_valid(float(x), float(y)):
+                return travelled + seg * float(t)
+        travelled += seg
+    return None
+
+
 class GridPlanner:
     """RRT* on one planning grid, obstacles inflated by ``inflation_m``."""
 

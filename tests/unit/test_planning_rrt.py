@@ -30,7 +30,7 @@ def _min_edge_distance_along(occ: np.ndarray, path: np.ndarray) -> float:
 def test_rrt_star_finds_a_clear_path_through_the_gap():
     occ = _wall_map(gap=True)
     grid = GridPlanner(occ, FRAME, 0.25, np.array([1.0, 1.0]), np.array([9.0, 1.0]))
-    mean = grid.plan(time_budget_s=0.1, range_m=3.0, goal_bias=0.1)
+    mean = grid.plan(time_budget_s=10.0, range_m=3.0, goal_bias=0.1, iterations=1000, seed=1)
     assert mean.found and mean.method == "rrt*"
     np.testing.assert_allclose(mean.path_xy[0], [1, 1])
     np.testing.assert_allclose(mean.path_xy[-1], [9, 1])
@@ -48,7 +48,7 @@ def test_direct_line_skips_rrt_and_reuse_keeps_a_valid_path():
     grid = GridPlanner(occ, FRAME, 0.25, np.array([1.0, 8.2]), np.array([9.0, 8.2]))
     assert grid.plan(0.05, 3.0, 0.1).method == "direct"
     grid = GridPlanner(occ, FRAME, 0.25, np.array([1.0, 1.0]), np.array([9.0, 1.0]))
-    first = grid.plan(0.05, 3.0, 0.1)
+    first = grid.plan(10.0, 3.0, 0.1, iterations=1000, seed=1)
     moved = GridPlanner(occ, FRAME, 0.25, first.path_xy[0] + [0.0, 0.3], np.array([9.0, 1.0]))
     again = moved.plan(0.05, 3.0, 0.1, previous=first)
     assert again.method == "reused" and again.found and moved.path_free(again.path_xy)
@@ -58,7 +58,7 @@ def test_fallback_links_the_closest_node_to_the_goal_when_blocked():
     occ = _wall_map(gap=False)
     goal = np.array([9.0, 1.0])
     grid = GridPlanner(occ, FRAME, 0.25, np.array([1.0, 1.0]), goal)
-    mean = grid.plan(time_budget_s=0.05, range_m=3.0, goal_bias=0.1)
+    mean = grid.plan(time_budget_s=10.0, range_m=3.0, goal_bias=0.1, iterations=1000, seed=1)
     assert not mean.found and mean.method == "fallback"
     np.testing.assert_allclose(mean.path_xy[-1], goal)
     assert mean.reachable == len(mean.path_xy) - 1
@@ -74,7 +74,7 @@ def test_goal_inside_inflated_space_is_still_reachable(goal_x):
     occ = _wall_map(gap=True)
     goal = np.array([goal_x, 3.0])  # 0.05-0.1 m from the wall's face: inside the 0.25 m inflation
     grid = GridPlanner(occ, FRAME, 0.25, np.array([1.0, 1.0]), goal)
-    mean = grid.plan(time_budget_s=0.1, range_m=3.0, goal_bias=0.2)
+    mean = grid.plan(time_budget_s=10.0, range_m=3.0, goal_bias=0.2, iterations=1000, seed=1)
     assert mean.found
     np.testing.assert_allclose(mean.path_xy[-1], goal)
 

@@ -1,0 +1,122 @@
+"""Go and look (``rrt.look_ratio``): fly through a predicted wall when seeing it costs less than
+the detour round it, and drop a reused detour once its predicted walls are gone."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cgsim.errors import ConfigError
+from cgsim.planning.config import ItbrConfig, load_planner_config
+from cgsim.planning.itbr import ItbrGuidance
+from cgsim.planning.maps import PlanningMap
+from cgsim.planning.rrt import GridPlanner, distance_to_blocked_m, path_length_m
+from cgsim.types import DroneState, GridFrame
+from cgsim.world.grid import OccupancyMap
+from cgsim.world.spec import World
+
+RES = 0.1
+SHAPE = (100, 100)  # 10 m x 10 m
+START, GOAL = (2.0, 2.0), (8.0, 2.0)
+
+
+def _state(xy) -> DroneState:
+    return DroneState(np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3),
+                      np.zeros(3))
+
+
+class _Maps:
+    """Hands out the given planning maps one per replan (the last one from then on)."""
+
+    name = "scripted"
+
+    def __init__(self, *maps: PlanningMap):
+        self.maps = list(maps)
+
+    def reset(self, world: World) -> None:
+        self.calls = 0
+
+    def planning_map(self, observation, world: World) -> PlanningMap:
+        pm = self.maps[min(self.calls, len(self.maps) - 1)]
+        self.calls += 1
+        return pm
+
+
+def _map(predicted_wall: bool, certain_block: bool = False) -> PlanningMap:
+    """A wall at x 4.8-5.2 m from the south edge to y = 9.4 m between start and goal, predicted
+    (reliability 0.3); optionally a certain block on the straight line (x 4.8-5.2, y 1.5-2.5)."""
+    occ = np.zeros(SHAPE, np.float32)
+    rel = np.ones(SHAPE, np.float32)
+    if predicted_wall:
+        occ[:94, 48:52] = 1.0
+        rel[:94, 48:52] = 0.3
+    if certain_block:
+        occ[15:25, 48:52] = 1.0
+        rel[15:25, 48:52] = 1.0
+    return PlanningMap(occ, rel, RES, (0.0, 0.0), "test")
+
+
+def _guidance(look_ratio: float, *maps: PlanningMap) -> ItbrGuidance:
+    cfg = load_planner_config("cn")
+    cfg = dataclasses.replace(cfg, rrt=dataclasses.replace(cfg.rrt, look_ratio=look_ratio))
+    world = World("open", OccupancyMap(np.zeros(SHAPE, bool), RES), START, GOAL)
+    guidance = ItbrGuidance(cfg, provider=_Maps(*maps))
+    guidance.reset(world, np.random.default_rng(0))
+    return guidance
+
+
+def _length(guidance: ItbrGuidance) -> float:
+    assert guidance.last_plan is not None
+    return path_length_m(guidance.last_plan.rrt_path_w[:, :2])
+
+
+def test_a_long_detour_round_a_near_predicted_wall_is_not_worth_it():
+    """The detour over the wall's end (~16 m) saves ~10 m over the straight 6 m; the wall is
+    ~2.8 m away, a round trip of ~5.5 m: with look_ratio 1 the drone goes to look."""
+    guidance = _guidance(1.0, _map(predicted_wall=True))
+    guidance.update(0.0, _state(START), None)
+    plan = guidance.last_plan
+    assert plan.rrt_method == "look" and plan.rrt_found
+    assert _length(guidance) == pytest.approx(6.0, abs=0.05)
+    assert plan.executed_w[-1, 0] > 2.5  # heading for the wall, not away over its end
+
+
+def test_predictions_hold_when_looking_costs_more_or_is_off():
+    for ratio in (0.0, 3.0):  # off; or a prediction 3x as likely right as wrong: 16.5 m > 10 m
+        guidance = _guidance(ratio, _map(predicted_wall=True))
+        guidance.update(0.0, _state(START), None)
+        assert guidance.last_plan.rrt_method in ("rrt*", "grid"), ratio
+        assert _length(guidance) > 14.0, ratio
+
+
+def test_a_reused_detour_is_dropped_once_its_predicted_wall_is_gone():
+    """First the predicted wall forces the detour over its end; then the wall is gone, leaving
+    a certain block on the straight line. The detour stays valid, so without looking it is
+    reused; with looking the shorter way round the block is flown."""
+    before, after = _map(True, certain_block=True), _map(False, certain_block=True)
+    for ratio, method in ((0.0, "reused"), (10.0, "shorter")):
+        guidance = _guidance(ratio, before, after)
+        guidance.update(0.0, _state(START), None)
+        assert _length(guidance) > 14.0, ratio  # 10 m saved < 10 x 2 x 2.8 m: the wall holds
+        guidance.update(0.1, _state(START), None)
+        assert guidance.last_plan.rrt_method == method, ratio
+        assert (_length(guidance) < 8.0) == (method == "shorter"), ratio
+
+
+def test_distance_to_blocked_and_path_length():
+    occ = np.zeros((20, 40), bool)
+    occ[:, 20:22] = True  # x 2.0-2.2 m
+    frame = GridFrame(occ.shape, RES, (0.0, 0.0))
+    grid = GridPlanner(occ, frame, 0.25, np.array([0.5, 1.0]), np.array([3.5, 1.0]))
+    path = np.array([[0.5, 1.0], [1.0, 1.0], [3.5, 1.0]])
+    assert path_length_m(path) == pytest.approx(3.0)
+    # the inflated wall starts 0.25 m before its west edge: at x = 1.75 m, 1.25 m along
+    assert distance_to_blocked_m(path, grid) == pytest.approx(1.25, abs=0.06)
+    assert distance_to_blocked_m(np.array([[0.5, 1.0], [1.0, 1.5]]), grid) is None
+
+
+def test_look_ratio_must_not_be_negative():
+    with pytest.raises(ConfigError, match="look_ratio"):
+        dataclasses.replace(ItbrConfig().rrt, look_ratio=-1.0)
