@@ -372,8 +372,8 @@ class ItbrGuidance:
         previous = (self._prev_belief if looking else self._prev_mean) if reuse else None
         mean = self._solve(grid, previous, iterations, seed)
         self._prev_belief = mean
+        certain = occupied & (pm.reliability >= 0.5)  # predicted (uncertain) obstacles free
         if looking and mean.found and mean.method != "direct":
-            certain = occupied & (pm.reliability >= 0.5)
             free_grid = (
                 grid
                 if np.array_equal(certain, occupied)
@@ -383,7 +383,6 @@ class ItbrGuidance:
             self._prev_look = look
             mean = self._go_and_look(mean, look, grid)
         if mean.method == "fallback":
-            certain = occupied & (pm.reliability >= 0.5)
             if (certain != occupied).any():
                 free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
                 alternative = self._solve(free_grid, None, iterations, seed)
