@@ -13,6 +13,8 @@ import numpy as np
 
 from cgsim.types import GridFrame
 
+_PROBE_RADIUS_M = 1e-4  # a point as fcl measures distances: a sphere this small
+
 
 def _row_runs(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(row, first column, length) of every horizontal run of True cells."""
@@ -65,6 +67,19 @@ class BoxWorld:
         if self._objects:
             self._manager.registerObjects(self._objects)
         self._manager.setup()
+
+    def clearance_m(self, point_w: np.ndarray) -> float:
+        """Distance from ``point_w`` (3,) to the nearest box (0 inside one; inf with none)."""
+        if not self._objects:
+            return float("inf")
+        assert self._manager is not None
+        probe = fcl.CollisionObject(
+            fcl.Sphere(_PROBE_RADIUS_M), fcl.Transform(np.eye(3), np.asarray(point_w, float))
+        )
+        data = fcl.DistanceData(request=fcl.DistanceRequest())
+        self._manager.distance(probe, data, fcl.defaultDistanceCallback)
+        # fcl reports a negative distance for overlapping shapes
+        return max(0.0, float(data.result.min_distance) + _PROBE_RADIUS_M)
 
     def path_collides(self, points_w: np.ndarray, radius_m: float) -> bool:
         """Whether a sphere of ``radius_m`` swept along polyline ``points_w`` (N, 3) hits a box."""

@@ -145,6 +145,10 @@ class RrtConfig(_Table):
     """When RRT* reaches no goal within ``iterations``, search the same valid cells for a
     shortest grid path (complete: narrow passages the sampling budget misses are found) before
     falling back to the straight link."""
+    grid_check: bool = False
+    """Also run the grid search after every RRT* solve that reaches the goal, and keep its path
+    when it is shorter: RRT* then never takes the long way round a narrow gap it did not sample
+    (costs one grid search per fresh solve; needs ``grid_search``)."""
     look_ratio: float = setting(0.0, ge=0)
     """Go and look instead of detouring round predicted walls (0 = off: a predicted wall always
     holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly

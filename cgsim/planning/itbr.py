@@ -49,6 +49,10 @@ _LOG_SPACING_M = 0.2
 _TRAIL_KEEP = 600
 """Positions the watchdog's back-out may walk back along (60 s at 10 Hz: far more than
 ``watchdog.back_out_m`` of flying); older ones are dropped so a long flight stays flat in memory."""
+# A drone already nearer a certain obstacle than its radius may fly a plan that keeps 90 % of the
+# clearance it has (the slack absorbs the brake's drift); nearer than 1 cm it holds.
+_ESCAPE_CLEARANCE_FRACTION = 0.9
+_ESCAPE_MIN_RADIUS_M = 0.01
 
 
 @dataclass
@@ -65,7 +69,8 @@ class ItbrPlan:
     executed_w: np.ndarray  # (H, 3) the executed (weighted-mean) trajectory
     rrt_found: bool
     rrt_method: str
-    """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it),
+    """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it; with
+    ``rrt.grid_check`` also: RRT*'s path was longer),
     'predicted_free' (no path on the belief map; found with predicted obstacles free),
     'look' (through predicted obstacles: cheaper to go and see them than to detour round them,
     ``rrt.look_ratio``), 'shorter' (found with predicted obstacles free, crosses none, and is
@@ -75,7 +80,8 @@ class ItbrPlan:
     """The watchdog recovery in force ('fresh', 'relax', 'back_out'), '' normally."""
     safety: str = ""
     """'' if the executed plan passed the fcl check, else what replaced it: 'mean' or 'hold'
-    (a braking stop)."""
+    (a braking stop); 'escape' or 'escape_mean' when the drone, stalled, was already nearer a
+    certain obstacle than its radius and that plan never comes nearer (holding would not end)."""
     mean_collides: bool = False
     ess: float = 0.0
     """Effective sample size 1 / sum w^2."""
@@ -229,7 +235,7 @@ class ItbrGuidance:
                 t_s, start_w, start_vel_w, cfg.limits.brake_decel_m_s2, cfg.sampler.dt_s
             )
         else:
-            chosen = mean_w if safety == "mean" else exec_w
+            chosen = mean_w if safety in ("mean", "escape_mean") else exec_w
             self._traj = PlanTrajectory(
                 t_s, cfg.sampler.dt_s, np.vstack([start_w, chosen]), start_vel_w
             )
@@ -420,6 +426,7 @@ class ItbrGuidance:
             seed=seed,
             k_nearest=rrt.k_nearest,
             grid_search=rrt.grid_search,
+            grid_check=rrt.grid_check,
         )
 
     # --- the progress watchdog ------------------------------------------------------------------
@@ -491,6 +498,10 @@ class ItbrGuidance:
         """'' if the executed plan is free of certain obstacles, else 'mean' or 'hold'.
 
         Sweeps that the distance field proves clear skip fcl (and the box update) altogether.
+        When the drone is already nearer a certain obstacle than its radius, every sweep from
+        where it is collides and a hold would last for good (it brakes to a stop right there).
+        Once the watchdog has seen it stalled, the plans are checked at the clearance it has:
+        'escape' (or 'escape_mean') flies one that never comes nearer.
         """
         cfg = self.config
         if not cfg.safety.fcl_check or self._boxes is None:
@@ -508,7 +519,25 @@ class ItbrGuidance:
         mean_collides = not mean_clear and self._boxes.chain_collides(mean_pts, radius)
         if exec_clear or not self._boxes.chain_collides(exec_pts, radius):
             return "", mean_collides
-        return ("hold" if mean_collides else "mean"), mean_collides
+        if not mean_collides:
+            return "mean", mean_collides
+        if self._watchdog.stalled:
+            near_m = self._boxes.clearance_m(start_w)
+            if near_m < radius:
+                return self._escape(start_w, exec_w, mean_w, near_m), mean_collides
+        return "hold", mean_collides
+
+    def _escape(
+        self, start_w: np.ndarray, exec_w: np.ndarray, mean_w: np.ndarray, near_m: float
+    ) -> str:
+        """'escape' / 'escape_mean' if that plan keeps the clearance ``near_m`` the drone has
+        now (with a little slack for the brake's drift), else 'hold'."""
+        assert self._boxes is not None
+        radius = max(_ESCAPE_CLEARANCE_FRACTION * near_m, _ESCAPE_MIN_RADIUS_M)
+        for label, plan_w in (("escape", exec_w), ("escape_mean", mean_w)):
+            if not self._boxes.path_collides(np.vstack([start_w, plan_w]), radius):
+                return label
+        return "hold"
 
     def _rest_plan(self, t_s: float, world: World) -> ItbrPlan:
         g = world.goal_w

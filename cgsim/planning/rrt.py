@@ -185,9 +185,11 @@ class GridPlanner:
         seed: int = 1,
         k_nearest: bool = False,
         grid_search: bool = True,
+        grid_check: bool = False,
     ) -> MeanPath:
         """The mean path from start to goal: direct line, reused path, RRT*, a grid path (with
-        ``grid_search``, when RRT* reaches no goal) or the fallback.
+        ``grid_search``, when RRT* reaches no goal, or with ``grid_check`` too, when it is
+        shorter than RRT*'s) or the fallback.
 
         RRT* stops after ``iterations`` (if given) or ``time_budget_s``, whichever comes first;
         ``seed`` (> 0) seeds OMPL's random numbers, so a solve bounded by iterations is
@@ -209,6 +211,9 @@ class GridPlanner:
         pts, exact = self._rrt_star(time_budget_s, range_m, goal_bias, iterations, seed, k_nearest)
         if exact:
             path = self.shortcut(pts)
+            grid = self.grid_path() if grid_search and grid_check else None
+            if grid is not None and path_length_m(grid) < path_length_m(path):
+                return MeanPath(grid, True, len(grid), "grid", time.perf_counter() - t0)
             return MeanPath(path, True, len(path), "rrt*", time.perf_counter() - t0)
         grid = self.grid_path() if grid_search else None
         if grid is not None:

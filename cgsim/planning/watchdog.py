@@ -53,6 +53,11 @@ class ProgressWatchdog:
         self._first_fire_xy = None
         self._level = 0
 
+    @property
+    def stalled(self) -> bool:
+        """True from a stall's first firing until the drone gets going again."""
+        return self._first_fire_xy is not None
+
     def update(self, t_s: float, pos_xy: np.ndarray, at_goal: bool) -> Firing | None:
         """Observe the drone at ``t_s``; returns a firing when it has stalled."""
         pos = np.asarray(pos_xy, dtype=float)[:2]

@@ -7,7 +7,8 @@ ESS-banded sampling layer, then for the navigation fixes (goal clearance cap, gr
 RRT*, no hook on short final spans, the progress watchdog), for each shipped predictor
 checkpoint and for the cg preset's 4 sampler steps (the cg case: 90.9053 m, against 90.9051 m
 recorded with 8 steps on another machine; the belief's probabilities do not depend on the step
-count).
+count), then for cg going to look at predicted walls (``rrt.look_ratio = 1``: the same cg case
+41.17 m).
 
 Flights are deterministic per seed on one machine and software stack, but not bit for bit across
 machines: the same code and seed on another machine gave ``dead_end`` cn seed 1 26.2841 m
@@ -35,9 +36,10 @@ VOLATILE = {"wall_time_s", "real_time_factor"}
 TOLERANCE = {"ess_median": 0.05, "min_clearance_m": 0.15}
 """Relative tolerance per measured value (default ``DEFAULT_TOLERANCE``); a flight that ends on
 the time limit (trapped, wandering) diverges most and gets ``TIMEOUT_TOLERANCE``. The minimum
-clearance is one instant of a flight, the closest pass by one corner: the long cg flight in
-``rooms`` (99 s, ~990 replans) gave 0.300 m on another machine against the recorded 0.347 m,
-with its path within 0.3 % (90.71 against 90.91 m) and every other value within 1 %."""
+clearance is one instant of a flight, the closest pass by one corner: the long cg flight that
+``rooms`` seed 3 was before cg went to look (99 s, ~990 replans) gave 0.300 m on another machine
+against the recorded 0.347 m, with its path within 0.3 % (90.71 against 90.91 m) and every other
+value within 1 %."""
 DEFAULT_TOLERANCE = 0.02
 TIMEOUT_TOLERANCE = 0.10
 SHARED_WORLDS = {"berlin_crop"}

@@ -199,9 +199,15 @@ def test_cg_truth_preset_is_cg_with_the_truth_predictor():
     # cg.toml states the defaults in full, and runs the diffusion sampler with 4 steps
     assert opts["cg"] == CgProviderConfig(predictor_options={"steps": 4})
     assert opts["cg_truth"] == CgProviderConfig(predictor="truth")
-    # nothing else differs (sampler, reward, RRT*, ...)
+    # nothing else differs (sampler, reward, RRT*, ...) but go and look: the ceiling trusts its
+    # perfect prediction (look_ratio 0), cg takes a prediction as likely wrong as right
+    assert (ref.rrt.look_ratio, cg.rrt.look_ratio) == (0.0, 1.0)
     as_cg = dataclasses.replace(
-        ref, name=cg.name, description=cg.description, provider_options=cg.provider_options
+        ref,
+        name=cg.name,
+        description=cg.description,
+        provider_options=cg.provider_options,
+        rrt=dataclasses.replace(ref.rrt, look_ratio=cg.rrt.look_ratio),
     )
     assert as_cg == cg
 

@@ -32,11 +32,19 @@ def test_presets_listed_and_loadable():
 
 
 def test_presets_state_only_what_differs_from_the_defaults():
+    """A preset names its provider and states a planner setting only where it differs from
+    ItbrConfig's default (cg's ``[rrt] look_ratio``); everything else is the default."""
     defaults = ItbrConfig().to_dict()
+    top_level = {"name", "description", "provider", "provider_options"}
     for name in list_planner_presets():
         raw = read_toml(PLANNERS_DIR / f"{name}.toml")
-        assert set(raw) <= {"name", "description", "provider", "provider_options"}, name
-        assert load_planner_config(name).to_dict() == {**defaults, **raw}
+        expected = {**defaults, **{k: raw[k] for k in top_level & set(raw)}}
+        for section in set(raw) - top_level:
+            assert isinstance(defaults.get(section), dict), (name, section)
+            for key, value in raw[section].items():
+                assert value != defaults[section][key], (name, section, key)
+            expected[section] = {**defaults[section], **raw[section]}
+        assert load_planner_config(name).to_dict() == expected, name
 
 
 def test_to_dict_round_trips():

@@ -132,3 +132,21 @@ def test_grid_search_reports_a_goal_that_is_not_connected():
                        np.array([9.0, 1.0]))
     assert grid.grid_path() is None
     assert grid.plan(0.05, 3.0, 0.1, iterations=100).method == "fallback"
+
+
+def test_grid_check_keeps_the_grid_path_through_a_gap_rrt_star_missed():
+    """Two gaps in the wall: a 0.7 m one on the short way (a 0.2 m band once obstacles are
+    inflated, rarely sampled) and a wide one in the north. RRT* on a small budget goes the long
+    way; with ``grid_check`` the grid search runs too and its shorter path through the gap wins."""
+    occ = _wall_map(gap=True)
+    occ[18:25, 48:52] = False  # y = 1.8 .. 2.5 m
+    start, goal = np.array([1.0, 5.0]), np.array([9.0, 0.5])
+    grid = GridPlanner(occ, FRAME, 0.25, start, goal)
+    rrt = grid.plan(10.0, 3.0, 0.1, iterations=200, seed=1)
+    assert rrt.method == "rrt*" and rrt.path_xy[:, 1].max() > 7.4  # the long way, north
+    checked = grid.plan(10.0, 3.0, 0.1, iterations=200, seed=1, grid_check=True)
+    assert checked.method == "grid" and checked.found
+    assert grid.path_free(checked.path_xy)
+    assert checked.path_xy[:, 1].max() < 5.1  # through the narrow gap
+    length = np.sum(np.linalg.norm(np.diff(checked.path_xy, axis=0), axis=1))
+    assert length < 10.0  # ~9.3 m through the gap; ~13 m round by the north
