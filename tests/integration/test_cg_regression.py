@@ -109,7 +109,7 @@ def test_cg_mean_path_is_shorter_than_cn(rows):
             p: float(np.mean([by_planner[p][s]["summary"]["path_length_m"] for s in both]))
             for p in ("cn", "cg")
         }
-        # measured dead_end_wide: cg 36.86 m, cn 39.73 m
+        # measured dead_end_wide (cg going to look): cg 36.78 m, cn 39.73 m
         assert length["cn"] - length["cg"] >= MIN_PAIRED_GAIN_M, (world, length)
 
 
