@@ -37,10 +37,13 @@ def test_moving_or_resting_at_the_goal_never_fires_and_progress_resets_the_escal
     assert all(dog.update(0.1 * k, np.array([0.05 * k, 0.0]), False) is None for k in range(200))
     assert all(dog.update(20 + 0.1 * k, np.array([10.0, 0.0]), True) is None for k in range(100))
     dog.reset()
+    assert not dog.stalled
     first = [dog.update(0.1 * k, np.zeros(2), False) for k in range(41)][-1]
     assert first is not None and first.recovery == "fresh" and first.t_s == 4.0
+    assert dog.stalled  # from the first firing ...
     for k in range(30):  # flies 1.5 m away: recovered
         assert dog.update(4.1 + 0.1 * k, np.array([0.05 * (k + 1), 0.0]), False) is None
+    assert not dog.stalled  # ... until it has got going again
     again = [dog.update(7.1 + 0.1 * k, np.array([1.5, 0.0]), False) for k in range(41)]
     fired = [f for f in again if f is not None]
     assert len(fired) == 1 and fired[0].recovery == "fresh" and fired[0].level == 1
