@@ -38,9 +38,9 @@ preset keeps this file within its budget."""
 SEEDS = 10
 MIN_PAIRED_GAIN_M = 1.0
 """cg's paired mean path must be shorter than cn's by at least this (measured 2.95 m with the
-shipped predictor and planner, going to look; 2.93 m without, 2.87 m with 8 sampler steps, 2.64 m at confidence_threshold 0.5,
-2.46 m with the predictor before it; an older one gave 0.2-1.1 m, so a weaker predictor fails
-here)."""
+shipped predictor and planner, going to look; 2.93 m without, 2.87 m with 8 sampler steps,
+2.64 m at confidence_threshold 0.5, 2.46 m with the predictor before it; an older one gave
+0.2-1.1 m, so a weaker predictor fails here)."""
 
 STUDY = """name = "cg_regression"
 planners = ["cn", "cg"]
