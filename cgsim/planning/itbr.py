@@ -378,7 +378,7 @@ class ItbrGuidance:
         previous = (self._prev_belief if looking else self._prev_mean) if reuse else None
         mean = self._solve(grid, previous, iterations, seed)
         self._prev_belief = mean
-        certain = occupied & (pm.reliability >= 0.5)  # predicted (uncertain) obstacles free
+        certain = pm.certain(occupied)  # predicted (uncertain) obstacles free
         if looking and mean.found and mean.method != "direct":
             free_grid = (
                 grid
@@ -514,7 +514,7 @@ class ItbrGuidance:
         mean_clear = surely_clear(mean_pts[:, :2], radius, field, frame)
         if exec_clear and mean_clear:
             return "", False
-        certain = pm.occupied(cfg.rrt.occupied_threshold) & (pm.reliability >= 0.5)
+        certain = pm.certain(pm.occupied(cfg.rrt.occupied_threshold))
         self._boxes.update(certain, start_w[:2])
         mean_collides = not mean_clear and self._boxes.chain_collides(mean_pts, radius)
         if exec_clear or not self._boxes.chain_collides(exec_pts, radius):

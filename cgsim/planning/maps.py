@@ -57,6 +57,11 @@ class PlanningMap:
         """(H, W) bool obstacles for path planning."""
         return self.occupancy >= threshold
 
+    def certain(self, occupied: np.ndarray) -> np.ndarray:
+        """The certain ones of the obstacles ``occupied`` (reliability >= 0.5: observed, or a
+        reference's truth); predicted obstacles, always below 0.5, are left out."""
+        return occupied & (self.reliability >= 0.5)
+
 
 @runtime_checkable
 class PlanningMapProvider(Protocol):
