@@ -145,10 +145,11 @@ class RrtConfig(_Table):
     """When RRT* reaches no goal within ``iterations``, search the same valid cells for a
     shortest grid path (complete: narrow passages the sampling budget misses are found) before
     falling back to the straight link."""
-    grid_check: bool = False
+    grid_check: bool = True
     """Also run the grid search after every RRT* solve that reaches the goal, and keep its path
     when it is shorter: RRT* then never takes the long way round a narrow gap it did not sample
-    (costs one grid search per fresh solve; needs ``grid_search``)."""
+    (needs ``grid_search``). The search is bounded by RRT*'s path length, ~5 ms a solve on a
+    house plan; off, cn flew real maps 69/69 -> 68/69 and the dead ends 2.6 % longer."""
     look_ratio: float = setting(0.0, ge=0)
     """Go and look instead of detouring round predicted walls (0 = off: a predicted wall always
     holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly

@@ -31,10 +31,14 @@ from ompl import util as ou
 
 from cgsim.planning.field_cache import InflatedGrid, inflated_grid
 from cgsim.planning.fields import obstacle_distance_m
-from cgsim.planning.grid_search import cell_path
+from cgsim.planning.grid_search import cell_path, straight_runs_removed
 from cgsim.types import GridFrame
 
 ou.setLogLevel(ou.LOG_NONE)
+
+# Bounding a grid check by the length of RRT*'s path (GridPlanner.grid_path)
+OCTILE_STRETCH = 1.0 / math.cos(math.pi / 8)
+BOUND_SPARE_CELLS = 4.0
 
 
 def _silence_exit_leak_report() -> None:
@@ -211,8 +215,9 @@ class GridPlanner:
         pts, exact = self._rrt_star(time_budget_s, range_m, goal_bias, iterations, seed, k_nearest)
         if exact:
             path = self.shortcut(pts)
-            grid = self.grid_path() if grid_search and grid_check else None
-            if grid is not None and path_length_m(grid) < path_length_m(path):
+            length = path_length_m(path)
+            grid = self.grid_path(length) if grid_search and grid_check else None
+            if grid is not None and path_length_m(grid) < length:
                 return MeanPath(grid, True, len(grid), "grid", time.perf_counter() - t0)
             return MeanPath(path, True, len(path), "rrt*", time.perf_counter() - t0)
         grid = self.grid_path() if grid_search else None
@@ -222,17 +227,28 @@ class GridPlanner:
         path = np.vstack([reach, g[None, :]])
         return MeanPath(path, False, len(reach), "fallback", time.perf_counter() - t0)
 
-    def grid_path(self) -> np.ndarray | None:
+    def grid_path(self, shorter_than_m: float | None = None) -> np.ndarray | None:
         """A shortest 8-connected path over the valid cells from start to goal, shortcut along
-        lines of sight and starting / ending exactly at them; None if they are not connected."""
+        lines of sight and starting / ending exactly at them; None if they are not connected.
+
+        ``shorter_than_m``: only a path that could be shorter than this is looked for (the
+        search is bounded, see ``cgsim.planning.grid_search``); None when there is none.
+        """
         start = self.frame.cells(self.start_xy)
         goal = self.frame.cells(self.goal_xy)
         if not (start[2] and goal[2]):
             return None
-        cells = cell_path(self.valid, (int(start[1]), int(start[0])), (int(goal[1]), int(goal[0])))
+        max_cells = None
+        if shorter_than_m is not None:
+            # an octile path is at most 1/cos(22.5 deg) longer than the line of sight it is
+            # shortcut to; the spare cells cover the exact start and goal inside their cells
+            max_cells = OCTILE_STRETCH * shorter_than_m * self._inv_res + BOUND_SPARE_CELLS
+        cells = cell_path(
+            self.valid, (int(start[1]), int(start[0])), (int(goal[1]), int(goal[0])), max_cells
+        )
         if cells is None:
             return None
-        xy = self.frame.cell_to_world(cells[:, ::-1])
+        xy = self.frame.cell_to_world(straight_runs_removed(cells)[:, ::-1])
         xy[0], xy[-1] = self.start_xy, self.goal_xy
         return self.shortcut(xy)
 
