@@ -5,6 +5,8 @@
 - ``replan``: RRT* (fresh tree, the preset's time budget) + B-spline optimisation + timing on the
   256 x 256-cell ``berlin_crop`` world (a generated 256 x 256 street map when its file is absent),
   over 5 seeded start/goal pairs that no straight line joins; target <= 60 ms median.
+  ``grid_check_ms``: the grid search that checks each solve (``rrt.grid_check``), bounded by the
+  solve's path length as in flight, beside ``grid_check_unbounded_ms``, the same search unbounded.
 - ``full_update``: a whole ``ItbrGuidance.update`` (oracle map, fresh RRT*, sampling, fcl check).
 - ``flight``: whole closed-loop ``cn`` flights (MuJoCo, sensing, mapping, ITBR at 10 Hz, control
   at 500 Hz) on ``dead_end`` and ``dead_end_deep``, seed 0: flight time, wall and CPU time, the
@@ -30,7 +32,7 @@ from cgsim.planning.config import load_planner_config
 from cgsim.planning.itbr import ItbrGuidance
 from cgsim.planning.providers import OracleProvider
 from cgsim.planning.reward import EvaluationMap
-from cgsim.planning.rrt import GridPlanner
+from cgsim.planning.rrt import GridPlanner, path_length_m
 from cgsim.types import Beams2D, DroneState
 from cgsim.world.spec import World
 
@@ -124,6 +126,7 @@ def _replan(world: World, repeats: int) -> dict:
     inflation = cfg.safety.drone_radius_m + cfg.rrt.inflation_margin_m
     pairs = _query_pairs(world, evaluation, inflation, N_PAIRS)
     times, rrt_times, found, ratios, methods = [], [], [], [], set()
+    check_ms: dict[str, list[float]] = {"bounded": [], "unbounded": []}
     for rep in range(repeats):
         for k, (start, goal) in enumerate(pairs):
             t0 = time.perf_counter()
@@ -137,7 +140,8 @@ def _replan(world: World, repeats: int) -> dict:
             )
             mean = grid.plan(cfg.rrt.time_budget_s, cfg.rrt.range_m, cfg.rrt.goal_bias,
                              iterations=cfg.rrt.iterations, seed=1 + rep * len(pairs) + k,
-                             k_nearest=cfg.rrt.k_nearest)
+                             k_nearest=cfg.rrt.k_nearest, grid_search=cfg.rrt.grid_search,
+                             grid_check=cfg.rrt.grid_check)
             smooth = smooth_path(
                 mean.path_xy, mean.reachable, evaluation.distance_m, evaluation.frame, cfg.bspline
             )
@@ -154,6 +158,11 @@ def _replan(world: World, repeats: int) -> dict:
             methods.add(mean.method)
             length = np.sum(np.linalg.norm(np.diff(smooth.curve_xy, axis=0), axis=1))
             ratios.append(float(length / np.linalg.norm(goal - start)))
+            # the grid check alone, bounded by the mean path's length as after a solve, and not
+            for kind, bound in (("bounded", path_length_m(mean.path_xy)), ("unbounded", None)):
+                t0 = time.perf_counter()
+                grid.grid_path(bound)
+                check_ms[kind].append((time.perf_counter() - t0) * 1e3)
     return {
         "replan_ms": round(statistics.median(times), 2),
         "replan_max_ms": round(max(times), 2),
@@ -164,6 +173,8 @@ def _replan(world: World, repeats: int) -> dict:
         "rrt_found_fraction": round(float(np.mean(found)), 3),
         "methods": sorted(methods),
         "path_to_straight_line_ratio": round(statistics.median(ratios), 3),
+        "grid_check_ms": round(statistics.median(check_ms["bounded"]), 2),
+        "grid_check_unbounded_ms": round(statistics.median(check_ms["unbounded"]), 2),
     }
 
 

@@ -2,9 +2,9 @@
 
 RRT* with a fixed iteration budget misses narrow passages (a 0.8 m corridor with 45-degree legs
 leaves a 0.3 m band for the drone's centre once obstacles are inflated); a grid search over the
-same valid cells finds every path the grid holds. It runs when RRT* fails (or, with ``rrt.grid_check``,
-to check RRT*'s path), and it is the reference behind ``shortest_path_m`` and the real-map case
-finder.
+same valid cells finds every path the grid holds. It runs when RRT* fails and, with
+``rrt.grid_check``, after every solve to check RRT*'s path; it is also the reference behind
+``shortest_path_m`` and the real-map case finder.
 
 A check only asks whether some path is shorter than one already known, so it is bounded
 (``max_cells``): a path of octile length D stays inside the ellipse with foci start and goal and
