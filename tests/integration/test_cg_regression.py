@@ -1,12 +1,12 @@
 """CG-Q_t against CN-Q_t on a dead end: as many successes, and a shorter path where it was.
 
-The paper's claim is that CG flies shorter. With the shipped predictor the gain shows on one
-dead-end preset, ``dead_end_wide`` (7.4 % shorter over 10 seeds in the `dead_ends` study, the only
-preset where the interval excludes 0; the others are within 0.5 %: the predictor does not foresee
-a trap it has not seen), so this file holds what is measured: cg succeeds as often as cn there
-and its paired mean path is shorter by at least a margin. A ``cg_truth`` flight (the ceiling
-reference: the true map in cg's windows) holds that the planner and the persistent belief
-deliver when the prediction is right. ``cn`` and ``cg`` fly the same seeds (real MuJoCo flights,
+The paper's claim is that CG flies shorter. With the shipped predictor and RRT* checked by the
+grid search the gain shows on one dead-end preset, ``dead_end_wide`` (2.7 % shorter over 10 seeds
+in the `dead_ends` study, the only generated preset where cg is shorter by more than 0.2 %: the
+predictor does not foresee a trap it has not seen), so this file holds what is measured: cg
+succeeds as often as cn there and its paired mean path is shorter by at least a margin. A
+``cg_truth`` flight (the ceiling reference: the true map in cg's windows) holds that the planner
+and the persistent belief deliver when the prediction is right. ``cn`` and ``cg`` fly the same seeds (real MuJoCo flights,
 run in parallel by the sweep machinery on 2 workers); flights are deterministic per seed, so the
 numbers are reproducible and a regression shows as a number. Path lengths are compared over the
 seeds both planners finish (paired), so a failure of one does not bias the other's mean.
@@ -31,16 +31,15 @@ from cgsim.world.presets import load_world
 pytestmark = pytest.mark.slow
 
 PRESETS = ["dead_end_wide"]
-"""The preset where cg flies shorter than cn (paired over seeds 0-9: cg 36.9 m vs cn 39.8 m with
-the shipped predictor and planners/cg.toml, 4 sampler steps; 36.9 vs 39.7 m with 8 steps on another
-machine; 37.1 m with confidence_threshold 0.5, 37.3 vs 39.8 m with the predictor before it). One
-preset keeps this file within its budget."""
+"""The preset where cg flies shorter than cn (paired over seeds 0-9: cg 37.11 m vs cn 38.16 m with
+the shipped predictor and planners; with RRT* unchecked, the release before, 36.9 m vs 39.8 m).
+One preset keeps this file within its budget."""
 SEEDS = 10
-MIN_PAIRED_GAIN_M = 1.0
-"""cg's paired mean path must be shorter than cn's by at least this (measured 2.95 m with the
-shipped predictor and planner, going to look; 2.93 m without, 2.87 m with 8 sampler steps,
-2.64 m at confidence_threshold 0.5, 2.46 m with the predictor before it; an older one gave
-0.2-1.1 m, so a weaker predictor fails here)."""
+MIN_PAIRED_GAIN_M = 0.5
+"""cg's paired mean path must be shorter than cn's by at least this (measured 1.05 m, 95 % CI
+[0.14, 1.88] m, with the shipped predictor and planners; 1.24 m not going to look. With RRT*
+unchecked, the release before, it was 2.95 m: cn's RRT* then missed gaps the grid check finds,
+and most of that gain was cn's loss, not cg's foresight)."""
 
 STUDY = """name = "cg_regression"
 planners = ["cn", "cg"]
@@ -109,7 +108,7 @@ def test_cg_mean_path_is_shorter_than_cn(rows):
             p: float(np.mean([by_planner[p][s]["summary"]["path_length_m"] for s in both]))
             for p in ("cn", "cg")
         }
-        # measured dead_end_wide (cg going to look): cg 36.78 m, cn 39.73 m
+        # measured dead_end_wide (cg going to look): cg 37.11 m, cn 38.16 m
         assert length["cn"] - length["cg"] >= MIN_PAIRED_GAIN_M, (world, length)
 
 
@@ -121,7 +120,7 @@ def test_cg_with_a_perfect_predictor_flies_near_the_shortest_path():
     result = run_episode(world, guidance, EpisodeConfig(seed=0), planner_name="cg_truth")
     summary = result.summary()
     assert summary["outcome"] == "goal"
-    # measured 23.60 m against a 23.04 m shortest path (SPL 0.976); cn flies 34.46 m
+    # measured 23.71 m against a 23.04 m shortest path (SPL 0.972); cn flies 34.00 m
     assert summary["spl"] >= 0.9, summary
     assert summary["path_length_m"] < 27.0, summary
 
@@ -138,7 +137,7 @@ def test_a_perfect_predictor_cut_at_2_m_past_the_context_gains_part_of_the_way()
     result = run_episode(world, ItbrGuidance(config), EpisodeConfig(seed=0), planner_name="r2")
     summary = result.summary()
     assert summary["outcome"] == "goal"
-    # measured 30.25 m; the whole window 23.60 m, cn 35.51 m (same seed and machine)
+    # measured 29.76 m; the whole window 23.71 m, cn 34.00 m (same seed and machine)
     assert 26.0 < summary["path_length_m"] < 33.5, summary
 
 
@@ -155,6 +154,6 @@ def test_with_the_8_m_lidar_the_dead_end_is_no_trap_for_cn():
         summary = run_episode(world, guidance, config, planner_name="cn").summary()
         assert summary["outcome"] == "goal", (sensor, summary)
         paths[sensor] = summary["path_length_m"]
-    # measured 35.51 m and 25.55 m; the oracle 22.52 m, the shortest path 23.04 m
+    # measured 34.00 m and 26.23 m; the oracle 22.52 m, the shortest path 23.04 m
     assert paths["planar_360_8m"] < 28.5, paths
     assert paths["planar_360"] - paths["planar_360_8m"] > 5.0, paths
