@@ -1,15 +1,15 @@
 """CG-Q_t against CN-Q_t on a dead end: as many successes, and a shorter path where it was.
 
-The paper's claim is that CG flies shorter. With the shipped predictor and RRT* checked by the
-grid search the gain shows on one dead-end preset, ``dead_end_wide`` (2.7 % shorter over 10 seeds
-in the `dead_ends` study, the only generated preset where cg is shorter by more than 0.2 %: the
-predictor does not foresee a trap it has not seen), so this file holds what is measured: cg
-succeeds as often as cn there and its paired mean path is shorter by at least a margin. A
-``cg_truth`` flight (the ceiling reference: the true map in cg's windows) holds that the planner
-and the persistent belief deliver when the prediction is right. ``cn`` and ``cg`` fly the same
-seeds (real MuJoCo flights, run in parallel by the sweep machinery on 2 workers); flights are
-deterministic per seed, so the numbers are reproducible and a regression shows as a number. Path lengths are compared over the
-seeds both planners finish (paired), so a failure of one does not bias the other's mean.
+The paper's claim is that CG flies shorter. With the shipped predictor and RRT* checked by the grid
+search the gain shows on one dead-end preset, ``dead_end_wide`` (2.7 % shorter over 10 seeds in the
+`dead_ends` study, the only generated preset where cg is shorter by more than 0.2 %: the predictor
+does not foresee a trap it has not seen), so this file holds what is measured: cg succeeds as often
+as cn there and its paired mean path is shorter by at least a margin. A ``cg_truth`` flight (the
+ceiling reference: the true map in cg's windows) holds that the planner and the persistent belief
+deliver when the prediction is right. ``cn`` and ``cg`` fly the same seeds (real MuJoCo flights, run
+in parallel by the sweep machinery on 2 workers); flights are deterministic per seed, so the numbers
+are reproducible and a regression shows as a number. Path lengths are compared over the seeds both
+planners finish (paired), so a failure of one does not bias the other's mean.
 Budget: PRESETS x SEEDS x 2 = 20 flights, ~250 s of CPU (cg flights dominate: ~40 diffusion
 predictions of ~0.06-0.1 s each per flight), ~2 min on 2 free cores, ~5 min on loaded ones.
 """
