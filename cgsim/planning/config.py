@@ -149,7 +149,8 @@ class RrtConfig(_Table):
     """Also run the grid search after every RRT* solve that reaches the goal, and keep its path
     when it is shorter: RRT* then never takes the long way round a narrow gap it did not sample
     (needs ``grid_search``). The search is bounded by RRT*'s path length, ~5 ms a solve on a
-    house plan; off, cn flew real maps 69/69 -> 68/69 and the dead ends 2.6 % longer."""
+    house plan. Off, cn reached 68 of the 69 real-map goals instead of 69 and 62 of 70 courtyard
+    flights instead of 70 (README, "Results")."""
     look_ratio: float = setting(0.0, ge=0)
     """Go and look instead of detouring round predicted walls (0 = off: a predicted wall always
     holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly

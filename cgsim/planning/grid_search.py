@@ -8,8 +8,9 @@ same valid cells finds every path the grid holds. It runs when RRT* fails and, w
 
 A check only asks whether some path is shorter than one already known, so it is bounded
 (``max_cells``): a path of octile length D stays inside the ellipse with foci start and goal and
-major axis D, so the search runs on that ellipse's bounding box and stops at D. The bound is
-exact: no path it could miss is shorter.
+major axis D, so the search runs on that ellipse's bounding box and stops at D. In octile
+length the bound is exact: no path it misses is shorter (``GridPlanner.grid_path`` turns a
+length in metres into cells with the octile stretch and a few spare cells).
 """
 
 from __future__ import annotations
