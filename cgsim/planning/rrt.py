@@ -146,16 +146,26 @@ class GridPlanner:
         if length < 1e-12:
             return self._clearance(x0, y0) > 0.0
         ux, uy = dx / length, dy / length
+        # _clearance inlined (the same arithmetic): this loop is RRT*'s hot path
+        ox, oy, inv, w, h, clear = self._ox, self._oy, self._inv_res, self._w, self._h, self._clear
         res, min_step = self._res, 0.5 * self._res
+        floor = math.floor
         t = 0.0
         while True:
-            c = self._clearance(x0 + ux * t, y0 + uy * t)
+            ix = floor((x0 + ux * t - ox) * inv)
+            iy = floor((y0 + uy * t - oy) * inv)
+            if ix < 0 or iy < 0 or ix >= w or iy >= h:
+                return False
+            c = clear[iy * w + ix]
             if c <= 0.0:
                 return False
             if t >= length:
                 return True
             # the nearest invalid cell is >= c cells from this cell's centre; keep 1.5 cells spare
-            t = min(length, t + max((c - 1.5) * res, min_step))
+            step = (c - 1.5) * res
+            t += step if step > min_step else min_step
+            if t > length:
+                t = length
 
     def path_free(self, path_xy: np.ndarray) -> bool:
         p = np.asarray(path_xy, dtype=float).tolist()
@@ -314,10 +324,10 @@ class _SegmentValidator(ob.MotionValidator):
 
     def __init__(self, si: ob.SpaceInformation, grid: GridPlanner):
         super().__init__(si)
-        self._grid = grid
+        self._segment_free = grid.segment_free
 
     def checkMotion(self, s1, s2, *args) -> bool:  # noqa: N802 (OMPL's name)
-        return self._grid.segment_free(s1[0], s1[1], s2[0], s2[1])
+        return self._segment_free(s1[0], s1[1], s2[0], s2[1])
 
 
 def _rejoin(path_xy: np.ndarray, start_xy: np.ndarray, min_gap_m: float) -> np.ndarray:

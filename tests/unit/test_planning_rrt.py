@@ -150,3 +150,38 @@ def test_grid_check_keeps_the_grid_path_through_a_gap_rrt_star_missed():
     assert checked.path_xy[:, 1].max() < 5.1  # through the narrow gap
     length = np.sum(np.linalg.norm(np.diff(checked.path_xy, axis=0), axis=1))
     assert length < 10.0  # ~9.3 m through the gap; ~13 m round by the north
+
+
+def _dense_clearance_cells(grid: GridPlanner, a: np.ndarray, b: np.ndarray) -> float:
+    """Least distance (cells) from points sampled every 0.01 cell along a-b to the centre of an
+    invalid cell (off the map counts as invalid)."""
+    n = max(2, int(np.linalg.norm(b - a) / (0.01 * RES)) + 1)
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    bad = np.argwhere(~grid.valid)[:, ::-1]  # (ix, iy)
+    centres = (bad + 0.5) * RES
+    d = np.linalg.norm(pts[:, None, :] - centres[None, :, :], axis=2).min() / RES
+    inside = (pts >= 0.0).all() and (pts < 10.0).all()
+    return float(d) if inside else 0.0
+
+
+def test_segment_check_sees_every_blocked_cell_it_crosses_and_passes_clear_ones():
+    # the sphere tracing's guarantees: a segment that keeps two cells from every invalid cell
+    # centre is free; one that passes within a quarter cell of one is blocked
+    rng = np.random.default_rng(3)
+    occupied = np.zeros((100, 100), bool)
+    for _ in range(12):
+        x, y = rng.integers(5, 95, 2)
+        occupied[y : y + rng.integers(1, 6), x : x + rng.integers(1, 6)] = True
+    grid = GridPlanner(occupied, FRAME, 0.15, np.array([0.5, 0.5]), np.array([9.5, 9.5]))
+    seen = {"free": 0, "blocked": 0}
+    for _ in range(300):
+        a = rng.uniform(0.3, 9.7, 2)
+        b = np.clip(a + rng.normal(0.0, 2.5, 2), 0.3, 9.7)
+        clearance = _dense_clearance_cells(grid, a, b)
+        if clearance >= 2.0:
+            assert grid.segment_free(a[0], a[1], b[0], b[1])
+            seen["free"] += 1
+        elif clearance <= 0.25:
+            assert not grid.segment_free(a[0], a[1], b[0], b[1])
+            seen["blocked"] += 1
+    assert seen["free"] >= 20 and seen["blocked"] >= 20
