@@ -26,8 +26,10 @@ class InflatedGrid:
 
     occupied: np.ndarray  # (H, W) bool raw obstacles
     valid: np.ndarray  # (H, W) bool: farther than the inflation from every obstacle, or carved
-    clear_cells: list[float]
-    """Flat (row-major) distance in cells from each cell centre to the nearest invalid one."""
+    clear_cells: memoryview
+    """Flat (row-major) distance in cells from each cell centre to the nearest invalid one: a
+    view of a float64 array, which indexes to Python floats as fast as a list does, without
+    the list's per-cell objects (``tolist`` cost ~40 % of the distance transform itself)."""
 
 
 def inflated_grid(
@@ -46,7 +48,7 @@ def inflated_grid(
     for xy in carve_xy:
         valid |= carve_disc(frame, occupied, inflation_m, xy)
     clear = ndimage.distance_transform_edt(valid) if (~valid).any() else np.full(valid.shape, 1e6)
-    return InflatedGrid(occupied, valid, clear.ravel().tolist())
+    return InflatedGrid(occupied, valid, _cells_view(clear))
 
 
 def carve_disc(
@@ -71,10 +73,13 @@ def with_start_carved(
     added = carve_disc(frame, base.occupied, inflation_m, start_xy) & ~base.valid
     if not added.any():
         return base
-    clear = list(base.clear_cells)
-    for i in np.flatnonzero(added).tolist():
-        clear[i] = 1.0
-    return InflatedGrid(base.occupied, base.valid | added, clear)
+    clear = np.array(base.clear_cells, dtype=np.float64)
+    clear[np.flatnonzero(added)] = 1.0
+    return InflatedGrid(base.occupied, base.valid | added, _cells_view(clear))
+
+
+def _cells_view(clear: np.ndarray) -> memoryview:
+    return memoryview(np.ascontiguousarray(clear, dtype=np.float64).ravel())
 
 
 @dataclass
