@@ -79,7 +79,7 @@ def with_start_carved(
 
 
 def _cells_view(clear: np.ndarray) -> memoryview:
-    return memoryview(np.ascontiguousarray(clear, dtype=np.float64).ravel())
+    return np.ascontiguousarray(clear, dtype=np.float64).ravel().data
 
 
 @dataclass
