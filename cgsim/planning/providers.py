@@ -53,6 +53,9 @@ def make_provider(
         )
     try:
         return factory(**options)
+    except ConfigError as exc:
+        # the factory names the field and value; add the planner file they came from
+        raise ConfigError(f"{where}: {exc}") from exc
     except TypeError as exc:
         raise ConfigError(
             f"{where}: provider_options {options} do not fit provider {name!r} ({exc})"

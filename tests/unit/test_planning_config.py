@@ -134,3 +134,15 @@ def test_clearance_targets_must_not_undercut_the_rrt_inflation(tmp_path, text, f
     message = rf"field '{field}' = 0.2: must be >= the RRT\* inflation"
     with pytest.raises(ConfigError, match=message):
         load_planner_config(_write(tmp_path, text))
+
+
+def test_bad_provider_option_names_the_planner_file(tmp_path):
+    path = tmp_path / "my_cg.toml"
+    path.write_text(
+        'name = "my_cg"\nprovider = "cgsim.planning.cg_provider:make_cg_provider"\n'
+        '[provider_options]\nk = "four"\n'
+    )
+    with pytest.raises(ConfigError) as err:
+        ItbrGuidance(load_planner_config(path))
+    msg = str(err.value)
+    assert str(path) in msg and "provider_options.k" in msg and "four" in msg
