@@ -79,6 +79,8 @@ def with_start_carved(
 
 
 def _cells_view(clear: np.ndarray) -> memoryview:
+    """``clear`` as the flat float64 view ``InflatedGrid.clear_cells`` holds (no copy if it is
+    one already)."""
     return np.ascontiguousarray(clear, dtype=np.float64).ravel().data
 
 
