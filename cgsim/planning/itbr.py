@@ -121,8 +121,9 @@ class ItbrGuidance:
         self._prev_mean: MeanPath | None = None
         self._prev_belief: MeanPath | None = None
         """With ``rrt.look_ratio``: the latest path on the belief map (flown or not)."""
-        self._prev_look: MeanPath | None = None
-        """With ``rrt.look_ratio``: the latest path with predicted obstacles free."""
+        self._prev_free: MeanPath | None = None
+        """The latest path planned with predicted obstacles free (going to look, or the
+        fallback when the belief map has no path)."""
         self._boxes: BoxWorld | None = None
         self._fields = FieldCache()
         self.last_beta = config.sampler.beta
@@ -143,7 +144,7 @@ class ItbrGuidance:
         self._rng = rng
         self.provider.reset(world)
         self._traj = PlanTrajectory.hold(0.0, world.start_w)
-        self._prev_mean = self._prev_belief = self._prev_look = None
+        self._prev_mean = self._prev_belief = self._prev_free = None
         self._fields.clear()
         m = world.map
         frame = m.frame
@@ -385,13 +386,17 @@ class ItbrGuidance:
                 if np.array_equal(certain, occupied)
                 else GridPlanner(certain, frame, inflation, start_xy, goal_xy)
             )
-            look = self._solve(free_grid, self._prev_look if reuse else None, iterations, seed)
-            self._prev_look = look
+            look = self._solve(free_grid, self._prev_free if reuse else None, iterations, seed)
+            self._prev_free = look
             mean = self._go_and_look(mean, look, grid)
         if mean.method == "fallback":
             if (certain != occupied).any():
                 free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
-                alternative = self._solve(free_grid, None, iterations, seed)
+                # warm-started like every other search: a path drawn afresh at each replan
+                # wanders from one to the next, and the drone flies the wandering
+                previous_free = self._prev_free if reuse else None
+                alternative = self._solve(free_grid, previous_free, iterations, seed)
+                self._prev_free = alternative
                 if alternative.found:
                     mean = dataclasses.replace(alternative, method="predicted_free")
         self._prev_mean = mean

@@ -3,6 +3,8 @@ unreachable; and the paper's fallback when predicted walls close every way."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from cgsim.planning.bspline import GoalClearance, smooth_path, time_parametrise
@@ -77,9 +79,12 @@ def _state(xy) -> DroneState:
 
 class _PredictedWallProvider:
     """A planning map whose only obstacle is a predicted wall (reliability 0.3) that closes the
-    whole map between start and goal."""
+    whole map between start and goal; optionally a certain block on the straight line too."""
 
     name = "predicted_wall"
+
+    def __init__(self, certain_block: bool = False):
+        self.certain_block = certain_block
 
     def reset(self, world: World) -> None:
         self._shape = world.map.shape
@@ -89,6 +94,9 @@ class _PredictedWallProvider:
         occ[:, 48:52] = 1.0
         rel = np.ones(self._shape, np.float32)
         rel[:, 48:52] = 0.3
+        if self.certain_block:
+            occ[15:35, 30:34] = 1.0  # x 3.0-3.4 m, y 1.5-3.5 m
+            rel[15:35, 30:34] = 1.0
         return PlanningMap(occ, rel, RES, (0.0, 0.0), self.name)
 
 
@@ -104,3 +112,30 @@ def test_no_path_on_the_belief_plans_with_predicted_cells_free():
     assert plan.mean_path_w[-1, :2].tolist() == [8.0, 1.0]
     # it crosses the predicted wall (x 4.8-5.2 m) and the executed plan heads towards it
     assert plan.executed_w[-1, 0] > 2.5
+
+
+def test_the_fallback_search_is_warm_started_from_its_last_path():
+    """Replan after replan with no way on the belief, the path with predicted cells free is
+    reused while it stays valid, as every other search's is: drawn afresh each time (a new RRT*
+    seed per replan) it wandered, and the drone flew the wandering. The grid check is off here
+    so that a fresh solve is RRT*'s own, a new path each time; a reused one keeps its vertices
+    (the drone moves a little between replans, and now and then a reused path no longer clears
+    the block from where it stands, so a fresh one is drawn)."""
+    world = World("open", OccupancyMap(np.zeros((60, 100), bool), RES), (2.0, 3.0), (8.0, 1.0))
+    cfg = load_planner_config("cn")
+    cfg = dataclasses.replace(cfg, rrt=dataclasses.replace(cfg.rrt, grid_check=False))
+    guidance = ItbrGuidance(cfg, provider=_PredictedWallProvider(certain_block=True))
+    guidance.reset(world, np.random.default_rng(0))
+    inner = []  # each replan's path without its start and goal
+    for t_s in np.arange(8) * 0.1:
+        guidance.update(float(t_s), _state(world.start_xy), None)
+        plan = guidance.last_plan
+        assert plan.rrt_method == "predicted_free" and plan.rrt_found
+        inner.append(plan.rrt_path_w[1:-1, :2])
+    assert all(len(v) for v in inner)  # round the certain block, never a straight line
+
+    def kept(now: np.ndarray, before: np.ndarray) -> bool:
+        return all(np.abs(before - p).max(axis=1).min() < 1e-9 for p in now)
+
+    n_kept = sum(kept(now, before) for before, now in zip(inner[:-1], inner[1:], strict=True))
+    assert n_kept >= 5, n_kept  # of 7 replans
