@@ -88,3 +88,21 @@ def test_cn_flight_scores_unknown_as_free():
     assert len(s.m_acc_unobserved) == len(s.t_s)
     # unknown = free: the unobserved accuracy is the free fraction of the unobserved cells
     assert 0.85 < s.m_acc_unobserved[-1] < 0.99  # measured 0.950
+
+
+def test_cg_whose_predictor_predicts_nothing_flies_as_cn():
+    """cg's machinery (the belief, its cadence, going to look, the fallback) adds nothing of its
+    own: with a predictor that calls every unknown cell free, the flight is cn's, replan for
+    replan. So whatever cg flies differently comes from its predictions."""
+    cfg = load_planner_config("cg")
+    options = dict(cfg.provider_options, predictor="unknown_as_free", predictor_options={})
+    null_cg = ItbrGuidance(dataclasses.replace(cfg, provider_options=options))
+    world = dataclasses.replace(load_world("dead_end"), time_limit_s=2 * FLIGHT_S)
+    results = [
+        run_episode(world, guidance, EpisodeConfig(seed=0), planner_name=name).summary()
+        for name, guidance in (("cn", ItbrGuidance(load_planner_config("cn"))), ("cg", null_cg))
+    ]
+    volatile = {"planner", "wall_time_s", "real_time_factor"}
+    cn, cg = ({k: v for k, v in r.items() if k not in volatile} for r in results)
+    assert cg == cn
+    assert cn["n_replans"] >= 70  # 10 Hz for 8 s
