@@ -196,8 +196,9 @@ def test_cg_truth_preset_is_cg_with_the_truth_predictor():
         for name, c in (("cg", cg), ("cg_truth", ref))
     }
     assert opts["cg_truth"].predictor == "truth"
-    # cg.toml states the defaults in full, and runs the diffusion sampler with 4 steps
-    assert opts["cg"] == CgProviderConfig(predictor_options={"steps": 4})
+    # cg.toml states the defaults in full, runs the diffusion sampler with 4 steps and counts
+    # predicted obstacles only within 1 m of the sensed area; the ceiling counts them everywhere
+    assert opts["cg"] == CgProviderConfig(predictor_options={"steps": 4}, predicted_reach_m=1.0)
     assert opts["cg_truth"] == CgProviderConfig(predictor="truth")
     # nothing else differs (sampler, reward, RRT*, ...) but go and look: the ceiling trusts its
     # perfect prediction (look_ratio 0), cg takes a prediction as likely wrong as right
