@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cgsim.planning.fields import disk_cells
+from cgsim.planning.fields import disk_cells, walled_edge_distance_m
 from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
@@ -149,13 +149,6 @@ class FieldCache:
 
 
 def _obstacle_fields(occ: np.ndarray, resolution_m: float) -> _ObstacleFields:
-    # The map edge is a wall (the simulator puts boundary walls just outside it), so distances
-    # are taken on the grid padded with one ring of obstacle cells; ``nearest`` indexes that
-    # padded grid.
-    occ = occ.copy()
-    padded = np.pad(occ, 1, constant_values=True)
-    dist, (iy, ix) = ndimage.distance_transform_edt(~padded, return_indices=True)
-    # distance to the obstacle cell's edge rather than its centre (half a cell closer)
-    dist_m = np.maximum(dist[1:-1, 1:-1] * resolution_m - 0.5 * resolution_m, 0.0)
-    nearest = (iy * padded.shape[1] + ix)[1:-1, 1:-1]
-    return _ObstacleFields(occ, dist_m.astype(np.float32), nearest)
+    # the map edge is a wall; ``nearest`` indexes the grid padded with it
+    dist_m, nearest = walled_edge_distance_m(occ, resolution_m)
+    return _ObstacleFields(occ.copy(), dist_m, nearest)

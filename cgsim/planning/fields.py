@@ -21,6 +21,23 @@ def obstacle_distance_m(occupied: np.ndarray, resolution_m: float) -> np.ndarray
     return (ndimage.distance_transform_edt(~occupied) * resolution_m).astype(np.float32)
 
 
+def walled_edge_distance_m(
+    occupied: np.ndarray, resolution_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from each cell centre to the nearest obstacle cell's edge, the map edge a wall.
+
+    The simulator puts boundary walls just outside the map, so the grid is padded with one ring
+    of obstacle cells. Returns (distance (H, W) float32 m, >= 0; nearest (H, W) flat index into
+    the padded (H + 2, W + 2) grid of the obstacle cell that distance is to).
+    """
+    padded = np.pad(np.asarray(occupied, dtype=bool), 1, constant_values=True)
+    dist, (iy, ix) = ndimage.distance_transform_edt(~padded, return_indices=True)
+    # to the obstacle cell's edge rather than its centre (half a cell closer)
+    dist_m = np.maximum(dist[1:-1, 1:-1] * resolution_m - 0.5 * resolution_m, 0.0)
+    nearest = (iy * padded.shape[1] + ix)[1:-1, 1:-1]
+    return dist_m.astype(np.float32), nearest
+
+
 def disk_cells(
     shape: tuple[int, int], center_cell: tuple[int, int], radius_cells: float
 ) -> np.ndarray:
