@@ -27,7 +27,6 @@ from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.config import ItbrConfig
 from cgsim.planning.field_cache import FieldCache, with_start_carved
-from cgsim.planning.fields import walled_edge_distance_m
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
 from cgsim.planning.providers import make_provider
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
@@ -43,7 +42,7 @@ from cgsim.planning.sampler import (
 )
 from cgsim.planning.trajectory import PlanTrajectory
 from cgsim.planning.watchdog import Firing, ProgressWatchdog
-from cgsim.types import Beams2D, DroneState, GridFrame, GuidanceOutput, Setpoint
+from cgsim.types import Beams2D, DroneState, GuidanceOutput, Setpoint
 from cgsim.world.spec import World
 
 _LOG_SPACING_M = 0.2
@@ -385,14 +384,14 @@ class ItbrGuidance:
             free_grid = (
                 grid
                 if np.array_equal(certain, occupied)
-                else _free_grid(certain, frame, inflation, start_xy, goal_xy)
+                else GridPlanner(certain, frame, inflation, start_xy, goal_xy)
             )
             look = self._solve(free_grid, self._prev_free if reuse else None, iterations, seed)
             self._prev_free = look
             mean = self._go_and_look(mean, look, grid)
         if mean.method == "fallback":
             if (certain != occupied).any():
-                free_grid = _free_grid(certain, frame, inflation, start_xy, goal_xy)
+                free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
                 # warm-started like every other search: a path drawn afresh at each replan
                 # wanders from one to the next, and the drone flies the wandering
                 previous_free = self._prev_free if reuse else None
@@ -588,20 +587,6 @@ class _Recovery:
 
     def describe(self) -> str:
         return self.what
-
-
-def _free_grid(
-    certain: np.ndarray,
-    frame: GridFrame,
-    inflation_m: float,
-    start_xy: np.ndarray,
-    goal_xy: np.ndarray,
-) -> GridPlanner:
-    """The search grid with predicted obstacles free. Its map edge is a wall, as on the belief
-    grid (the simulator's boundary walls): without it a path hugging the edge is valid here and
-    blocked there, and the look rule takes the edge for a predicted wall worth going to see."""
-    edge_m = walled_edge_distance_m(certain, frame.resolution_m)[0]
-    return GridPlanner(certain, frame, inflation_m, start_xy, goal_xy, edge_distance_m=edge_m)
 
 
 def _back_along(trail: list[np.ndarray], distance_m: float) -> np.ndarray:

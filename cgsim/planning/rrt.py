@@ -30,7 +30,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from cgsim.planning.field_cache import InflatedGrid, inflated_grid
-from cgsim.planning.fields import obstacle_distance_m
+from cgsim.planning.fields import walled_edge_distance_m
 from cgsim.planning.grid_search import cell_path, straight_runs_removed
 from cgsim.types import GridFrame
 
@@ -104,7 +104,8 @@ class GridPlanner:
         inflated: InflatedGrid | None = None,
     ):
         """``edge_distance_m``: distance from each cell centre to the nearest obstacle cell's
-        edge (from ``occupied`` when not given; see ``cgsim.planning.reward.EvaluationMap``).
+        edge; when not given, from ``occupied`` with the map edge a wall, as every planning grid
+        has it (the simulator's boundary walls: ``cgsim.planning.fields.walled_edge_distance_m``).
         ``inflated``: the valid cells and clearance, start and goal carved, when the caller has
         them (``cgsim.planning.field_cache``); built from ``occupied`` otherwise.
         """
@@ -115,7 +116,7 @@ class GridPlanner:
         if inflated is None:
             occupied = np.asarray(occupied, dtype=bool)
             if edge_distance_m is None:
-                edge_distance_m = obstacle_distance_m(occupied, res) - 0.5 * res
+                edge_distance_m = walled_edge_distance_m(occupied, res)[0]
             inflated = inflated_grid(
                 occupied, edge_distance_m, frame, inflation_m, (self.start_xy, self.goal_xy)
             )

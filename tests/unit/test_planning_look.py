@@ -11,7 +11,7 @@ import pytest
 from cgsim.errors import ConfigError
 from cgsim.planning.config import ItbrConfig, load_planner_config
 from cgsim.planning.field_cache import FieldCache, with_start_carved
-from cgsim.planning.itbr import ItbrGuidance, _free_grid
+from cgsim.planning.itbr import ItbrGuidance
 from cgsim.planning.maps import PlanningMap
 from cgsim.planning.rrt import GridPlanner, distance_to_blocked_m, path_length_m
 from cgsim.types import DroneState, GridFrame
@@ -106,18 +106,19 @@ def test_a_reused_detour_is_dropped_once_its_predicted_wall_is_gone():
         assert (_length(guidance) < 8.0) == (method == "shorter"), ratio
 
 
-def test_the_search_with_predicted_walls_free_has_the_map_edge_for_a_wall():
-    """The grid the look and fallback searches use is the belief grid's, but for the predicted
-    walls: the map edge is a wall on both (the simulator's boundary walls). Without it a path
-    hugging the edge was valid there and blocked on the belief grid, and the look rule took the
-    edge for a predicted wall worth flying to see (courtyard 5: 0.2-1 m longer than cn)."""
+def test_every_search_grid_has_the_map_edge_for_a_wall_as_the_belief_grid():
+    """A grid built from obstacles alone (the look and fallback searches with predicted walls
+    free, the watchdog's relaxed search) equals the belief grid, whose map edge is a wall (the
+    simulator's boundary walls). Without it a path hugging the edge was valid there and blocked
+    on the belief grid, and the look rule took the edge for a predicted wall worth flying to see
+    (courtyard 5: 0.2-1 m longer than cn)."""
     occ = np.zeros(SHAPE, bool)
     occ[:96, 48:52] = True  # a wall from the south edge, a 0.4 m gap along the north edge
     frame = GridFrame(SHAPE, RES, (0.0, 0.0))
     cfg = ItbrConfig()
     inflation = cfg.safety.drone_radius_m + cfg.rrt.inflation_margin_m  # 0.25 m: gap < 2x
     start, goal = np.array(START), np.array(GOAL)
-    free = _free_grid(occ, frame, inflation, start, goal)
+    free = GridPlanner(occ, frame, inflation, start, goal)
     fields = FieldCache()
     pm = PlanningMap(occ.astype(np.float32), np.ones(SHAPE, np.float32), RES, (0.0, 0.0), "t")
     _, edge_m, _ = fields.obstacle_fields(pm, cfg.rrt.occupied_threshold)
