@@ -13,6 +13,8 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -77,8 +79,21 @@ def _status(page) -> tuple[float, np.ndarray]:
     return float(match.group(1)), np.array([float(v) for v in match.groups()[1:]])
 
 
+@dataclass(frozen=True)
+class ReplayServer:
+    url: str
+    proc: subprocess.Popen
+    log: Path
+
+    def describe(self) -> str:
+        """Whether it still runs, and the end of its output (for a failure message)."""
+        code = self.proc.poll()
+        state = "running" if code is None else f"exited with {code}"
+        return f"replay server {state}; its output ends: {self.log.read_text()[-2000:]}"
+
+
 @pytest.fixture(scope="module")
-def replay_url(tmp_path_factory):
+def replay_server(tmp_path_factory):
     root = tmp_path_factory.mktemp("browser")
     path = root / "flight.mcap"
     cfg = SyntheticFlightConfig(duration_s=DURATION_S)
@@ -94,8 +109,10 @@ def replay_url(tmp_path_factory):
                 str(path),
                 "--port",
                 "0",
+                # only a guard against an orphan (the fixture kills it): long enough for a
+                # loaded machine, where the page fixture alone may wait minutes
                 "--timeout",
-                "300",
+                "1800",
             ],
             stdout=sink,
             stderr=subprocess.STDOUT,
@@ -108,21 +125,21 @@ def replay_url(tmp_path_factory):
         url = match.group(1) if match else None
     try:
         assert url, f"cgsim replay printed no URL: {out.read_text()[-2000:]}"
-        yield url
+        yield ReplayServer(url, proc, out)
     finally:
         proc.kill()
         proc.wait(timeout=10)
 
 
 @pytest.fixture
-def page(replay_url):
+def page(replay_server):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS, headless=True)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(replay_url, timeout=60_000)
+            page.goto(replay_server.url, timeout=60_000)
             page.wait_for_selector("canvas", timeout=60_000)
             page.get_by_text(STATUS).wait_for(timeout=60_000)
             # swiftshader needs a few seconds for the first frames
@@ -162,10 +179,15 @@ def test_replay_renders_and_slider_moves_drone(page, tmp_path):
 
 
 @needs_chromium
-def test_play_moves_the_drone_on_screen(page, tmp_path):
+def test_play_moves_the_drone_on_screen(page, replay_server, tmp_path):
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     play = page.get_by_role("button", name="Play")
     play.click()  # from the end (the test above), Play starts again from 0 s
-    page.get_by_role("button", name="Pause").wait_for(timeout=30_000)
+    try:
+        page.get_by_role("button", name="Pause").wait_for(timeout=30_000)
+    except PlaywrightTimeout:
+        pytest.fail(f"Play did not start playing: {replay_server.describe()}")
     shots = []
     for i in range(2):
         time.sleep(3.0)
