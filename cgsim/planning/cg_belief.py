@@ -221,3 +221,43 @@ def _isotonic(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
             v1, w1, n1 = blocks.pop()
             blocks.append([(v1 * w1 + v2 * w2) / (w1 + w2), w1 + w2, n1 + n2])
     return np.concatenate([np.full(int(n), m) for m, _, n in blocks])
+
+
+class WallOdds:
+    """How often the walls the planner took from the predictor turn out real on the map being
+    flown, as odds P(right) / P(wrong) (``CgProviderConfig.wall_odds``).
+
+    Each predicted obstacle the planner treated as blocked is judged when the drone observes its
+    cell: right when an observed obstacle lies within ``tolerance_cells`` of it (a wall drawn a
+    cell or two off still closes the same passage), wrong otherwise. ``prior_cells`` pseudo-cells
+    on each side start the odds at 1 (even: the fixed look rule's assumption) and keep a handful
+    of cells from swinging them.
+    """
+
+    def __init__(self, prior_cells: float, tolerance_cells: int):
+        self.prior_cells = float(prior_cells)
+        self.tolerance_cells = int(tolerance_cells)
+        self.right = 0
+        self.wrong = 0
+
+    def record(self, judged: np.ndarray, occupied: np.ndarray) -> None:
+        """Judge the cells ``judged`` (H, W bool: predicted walls observed since the last call)
+        against the observed obstacles ``occupied`` (H, W bool)."""
+        rows, cols = np.nonzero(judged)
+        if rows.size == 0:
+            return
+        t = self.tolerance_cells
+        # only the box round the judged cells is dilated: a replan judges a few cells at most
+        r0, r1 = max(rows.min() - t, 0), rows.max() + t + 1
+        c0, c1 = max(cols.min() - t, 0), cols.max() + t + 1
+        near = occupied[r0:r1, c0:c1]
+        if t > 0:
+            from scipy import ndimage
+
+            near = ndimage.binary_dilation(near, np.ones((2 * t + 1, 2 * t + 1), bool))
+        right = int(near[rows - r0, cols - c0].sum())
+        self.right += right
+        self.wrong += rows.size - right
+
+    def odds(self) -> float:
+        return (self.right + self.prior_cells) / (self.wrong + self.prior_cells)

@@ -156,8 +156,9 @@ class RrtConfig(_Table):
     holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly
     that path when the detour it saves exceeds ``look_ratio`` x twice the distance along it to
     the first predicted obstacle it meets: going there and back costs less than the detour, if
-    a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong)). That path
-    is also flown when it crosses no predicted obstacle and is shorter (the reused belief path
+    a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong)). A provider
+    that measures those odds on the map being flown (``cg`` with ``wall_odds``) scales the
+    ratio by them. That path is also flown when it crosses no predicted obstacle and is shorter (the reused belief path
     went stale when its predicted walls were observed free)."""
     k_nearest: bool = False
     """Rewire each new node over its k nearest tree nodes (OMPL's default) instead of the

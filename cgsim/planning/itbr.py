@@ -414,7 +414,8 @@ class ItbrGuidance:
         to_blocked = distance_to_blocked_m(look.path_xy, belief_grid)
         if to_blocked is None:
             return dataclasses.replace(look, method="shorter")
-        if saved > self.config.rrt.look_ratio * 2.0 * to_blocked:
+        odds = self._predicting.wall_odds() if self._predicting is not None else 1.0
+        if saved > self.config.rrt.look_ratio * odds * 2.0 * to_blocked:
             return dataclasses.replace(look, method="look")
         return belief
 
