@@ -33,13 +33,7 @@ import numpy as np
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
-from cgsim.planning.cg_belief import (
-    Belief,
-    FusedBelief,
-    OnlineCalibration,
-    SampleBelief,
-    WallOdds,
-)
+from cgsim.planning.cg_belief import Belief, FusedBelief, OnlineCalibration, SampleBelief
 from cgsim.planning.maps import PlanningMap
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
@@ -104,15 +98,6 @@ class CgProviderConfig(Checked):
     """Predicted obstacles count only within this distance of an observed cell (0: everywhere).
     Off by default; an experiment against the belief filling large unseen areas with the
     predictor's prior (docs/cg.md, courtyard 6)."""
-    wall_odds: bool = False
-    """Measure during the flight how often the predicted walls the planner took as blocked turn
-    out real once observed (``cg_belief.WallOdds``), and scale the look rule's ``look_ratio`` by
-    those odds: a model that has been right on this map is gone to look at less, one that has
-    been wrong more. Off: the odds stay even (1)."""
-    wall_odds_prior_cells: float = setting(10.0, gt=0)
-    """``wall_odds``: pseudo-cells right and wrong the odds start from (10: one 2 m wall)."""
-    wall_odds_tolerance_m: float = setting(0.4, ge=0, le=10)
-    """``wall_odds``: a predicted wall is right when an observed obstacle lies this near it."""
     seed: int = 0
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
 
@@ -155,9 +140,6 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = -np.inf
         self._context: ContextMap | None = None
         self._within_reach: np.ndarray | bool = True
-        self._wall_odds: WallOdds | None = None
-        self._blocked: np.ndarray | None = None
-        """Predicted cells the latest planning map took as blocked (for ``wall_odds``)."""
 
     def reset(self, world: World) -> None:
         if isinstance(self.predictor, ReferencePredictor):
@@ -170,8 +152,6 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = -np.inf
         self._context = None
         self._within_reach = True
-        self._wall_odds = None
-        self._blocked = None
 
     # --- PlanningMapProvider ------------------------------------------------------------------
     def planning_map(self, observation: Observation, world: World) -> PlanningMap:
@@ -184,10 +164,7 @@ class ContextGenerativeProvider:
         belief.observe(ctx.known, ctx.occupied)
         known = ctx.known
         predicted = belief.predicted & ~known & self._within_reach
-        blocked = predicted & belief.obstacles()
-        if self.config.wall_odds:
-            self._judge_walls(ctx, blocked)
-        occupancy = (ctx.occupied | blocked).astype(np.float32)
+        occupancy = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
         soft = self.config.reliability_max * belief.agreement()
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
         return PlanningMap(occupancy, reliability, ctx.resolution_m, ctx.origin_xy, self.name)
@@ -207,11 +184,6 @@ class ContextGenerativeProvider:
         ctx = self._context
         return ctx.occupied | (self.belief.obstacles() & ~ctx.known & self._within_reach)
 
-    def wall_odds(self) -> float:
-        """P(right) / P(wrong) of the predicted walls observed so far in this flight (1 before
-        any, or without ``wall_odds``)."""
-        return 1.0 if self._wall_odds is None else self._wall_odds.odds()
-
     def mean_prediction_time_s(self) -> float:
         return self.prediction_time_s / self.n_predictions if self.n_predictions else 0.0
 
@@ -223,16 +195,6 @@ class ContextGenerativeProvider:
         grown = observation.context.explored_area_m2 - self._area_at_prediction_m2
         elapsed = observation.t_s - pred.t_s
         return grown >= self.config.repredict_area_m2 or elapsed >= self.config.repredict_period_s
-
-    def _judge_walls(self, ctx: ContextMap, blocked: np.ndarray) -> None:
-        """Judge the walls the previous planning map took from the prediction whose cells the
-        drone has observed since."""
-        if self._wall_odds is None:
-            tolerance = int(np.ceil(self.config.wall_odds_tolerance_m / ctx.resolution_m - 1e-9))
-            self._wall_odds = WallOdds(self.config.wall_odds_prior_cells, tolerance)
-        if self._blocked is not None and self._blocked.shape == blocked.shape:
-            self._wall_odds.record(self._blocked & ctx.known, ctx.occupied)
-        self._blocked = blocked
 
     def _new_belief(self, shape: tuple[int, int]) -> Belief:
         cfg = self.config

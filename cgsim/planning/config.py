@@ -156,10 +156,17 @@ class RrtConfig(_Table):
     holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly
     that path when the detour it saves exceeds ``look_ratio`` x twice the distance along it to
     the first predicted obstacle it meets: going there and back costs less than the detour, if
-    a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong)). A provider
-    that measures those odds on the map being flown (``cg`` with ``wall_odds``) scales the
-    ratio by them. That path is also flown when it crosses no predicted obstacle and is shorter (the reused belief path
-    went stale when its predicted walls were observed free)."""
+    a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong); see
+    ``look_odds``). That path is also flown when it crosses no predicted obstacle and is shorter
+    (the reused belief path went stale when its predicted walls were observed free)."""
+    look_odds: bool = False
+    """Scale ``look_ratio`` by the odds measured on the map being flown: how often the predicted
+    walls that stood in the way of the path with them free turned out real once observed
+    (``cgsim.planning.look_odds``). Off: even odds throughout."""
+    look_odds_prior_m2: float = setting(0.5, gt=0)
+    """``look_odds``: area of walls judged right, and as much wrong, the odds start from."""
+    look_odds_tolerance_m: float = setting(0.4, ge=0, le=10)
+    """``look_odds``: a predicted wall is right when an observed obstacle lies this near it."""
     k_nearest: bool = False
     """Rewire each new node over its k nearest tree nodes (OMPL's default) instead of the
     shrinking r-disc ball (Karaman and Frazzoli's RRT*): with the ball 1000 iterations cost

@@ -27,10 +27,11 @@ from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.config import ItbrConfig
 from cgsim.planning.field_cache import FieldCache, with_start_carved
+from cgsim.planning.look_odds import LookOdds
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
 from cgsim.planning.providers import make_provider
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
-from cgsim.planning.rrt import GridPlanner, MeanPath, distance_to_blocked_m, path_length_m
+from cgsim.planning.rrt import GridPlanner, MeanPath, first_blocked, path_length_m
 from cgsim.planning.sampler import (
     DefaultPolicy,
     effective_sample_size,
@@ -125,6 +126,8 @@ class ItbrGuidance:
         """The latest path planned with predicted obstacles free (going to look, or the
         fallback when the belief map has no path)."""
         self._boxes: BoxWorld | None = None
+        self._look_odds: LookOdds | None = None
+        """With ``rrt.look_odds``: the odds of the walls that stood in the way, this flight."""
         self._fields = FieldCache()
         self.last_beta = config.sampler.beta
         """The inverse temperature of the latest ``sample_and_weight``."""
@@ -149,6 +152,12 @@ class ItbrGuidance:
         m = world.map
         frame = m.frame
         self._boxes = BoxWorld(frame, world.obstacle_height_m, self.config.safety.fcl_window_m)
+        rrt = self.config.rrt
+        self._look_odds = (
+            LookOdds(frame, rrt.look_odds_prior_m2, rrt.look_odds_tolerance_m)
+            if rrt.look_odds
+            else None
+        )
         self.last_plan = None
         self._reported_prediction = None
         self.stats = ItbrStats()
@@ -380,6 +389,8 @@ class ItbrGuidance:
         mean = self._solve(grid, previous, iterations, seed)
         self._prev_belief = mean
         certain = pm.certain(occupied)  # predicted (uncertain) obstacles free
+        if self._look_odds is not None:
+            self._look_odds.judge(pm.reliability >= 0.5, certain)
         if looking and mean.found and mean.method != "direct":
             free_grid = (
                 grid
@@ -388,7 +399,7 @@ class ItbrGuidance:
             )
             look = self._solve(free_grid, self._prev_free if reuse else None, iterations, seed)
             self._prev_free = look
-            mean = self._go_and_look(mean, look, grid)
+            mean = self._go_and_look(mean, look, grid, occupied & ~certain, inflation)
         if mean.method == "fallback":
             if (certain != occupied).any():
                 free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
@@ -402,20 +413,34 @@ class ItbrGuidance:
         self._prev_mean = mean
         return mean
 
-    def _go_and_look(self, belief: MeanPath, look: MeanPath, belief_grid: GridPlanner) -> MeanPath:
+    def _go_and_look(
+        self,
+        belief: MeanPath,
+        look: MeanPath,
+        belief_grid: GridPlanner,
+        predicted: np.ndarray,
+        inflation_m: float,
+    ) -> MeanPath:
         """``look`` (planned with predicted obstacles free) instead of ``belief`` when it is
         shorter and either crosses no predicted obstacle or saves more than ``look_ratio`` x the
-        round trip to the first one it meets (see ``RrtConfig.look_ratio``)."""
+        round trip to the first one it meets (see ``RrtConfig.look_ratio``); ``predicted``: the
+        predicted obstacle cells, ``inflation_m``: the grids' obstacle inflation."""
         if not look.found:
             return belief
         saved = path_length_m(belief.path_xy) - path_length_m(look.path_xy)
         if saved <= 0:
             return belief
-        to_blocked = distance_to_blocked_m(look.path_xy, belief_grid)
-        if to_blocked is None:
+        blocked = first_blocked(look.path_xy, belief_grid)
+        if blocked is None:
             return dataclasses.replace(look, method="shorter")
-        odds = self._predicting.wall_odds() if self._predicting is not None else 1.0
-        if saved > self.config.rrt.look_ratio * odds * 2.0 * to_blocked:
+        to_blocked, point = blocked
+        ratio = self.config.rrt.look_ratio
+        if self._look_odds is not None:
+            # the walls that block it now are judged when seen, whichever path is flown
+            radius = inflation_m + belief_grid.frame.resolution_m
+            self._look_odds.stood_in_way(point, radius, predicted)
+            ratio *= self._look_odds.odds()
+        if saved > ratio * 2.0 * to_blocked:
             return dataclasses.replace(look, method="look")
         return belief
 

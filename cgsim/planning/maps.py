@@ -94,8 +94,3 @@ class PredictingProvider(PlanningMapProvider, Protocol):
         """(H, W) bool: the cells the planning map takes as blocked, or None before the first
         planning map of a flight."""
         ...
-
-    def wall_odds(self) -> float:
-        """P(right) / P(wrong) of the predicted walls observed so far this flight: what the look
-        rule scales ``rrt.look_ratio`` by (1 = even odds)."""
-        ...

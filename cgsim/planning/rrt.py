@@ -73,9 +73,9 @@ def path_length_m(path_xy: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(np.asarray(path_xy, float), axis=0), axis=1).sum())
 
 
-def distance_to_blocked_m(path_xy: np.ndarray, grid: GridPlanner) -> float | None:
+def first_blocked(path_xy: np.ndarray, grid: GridPlanner) -> tuple[float, np.ndarray] | None:
     """Arc length along a polyline to its first point that ``grid`` calls blocked (sampled every
-    half cell), or None when the whole polyline is valid there."""
+    half cell) and that point (x, y), or None when the whole polyline is valid there."""
     step = 0.5 * grid.frame.resolution_m
     travelled = 0.0
     p = np.asarray(path_xy, dtype=float)
@@ -83,11 +83,17 @@ def distance_to_blocked_m(path_xy: np.ndarray, grid: GridPlanner) -> float | Non
         seg = float(np.linalg.norm(b - a))
         n = max(1, int(np.ceil(seg / step)))
         for t in np.linspace(0.0, 1.0, n + 1):
-            x, y = a + (b - a) * t
-            if not grid.is_valid(float(x), float(y)):
-                return travelled + seg * float(t)
+            point = a + (b - a) * t
+            if not grid.is_valid(float(point[0]), float(point[1])):
+                return travelled + seg * float(t), point
         travelled += seg
     return None
+
+
+def distance_to_blocked_m(path_xy: np.ndarray, grid: GridPlanner) -> float | None:
+    """The arc length of :func:`first_blocked`, or None when the polyline is valid."""
+    blocked = first_blocked(path_xy, grid)
+    return None if blocked is None else blocked[0]
 
 
 class GridPlanner:

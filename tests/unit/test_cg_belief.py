@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cgsim.planning.cg_belief import FusedBelief, OnlineCalibration, SampleBelief, WallOdds
+from cgsim.planning.cg_belief import FusedBelief, OnlineCalibration, SampleBelief
 from cgsim.predict.base import Prediction
 
 SHAPE = (10, 12)
@@ -179,22 +179,3 @@ def test_fused_belief_calibrated_drops_predictions_that_the_drone_saw_were_wrong
     before = cal.table().copy()
     belief.observe(seen, occupied)
     np.testing.assert_array_equal(cal.table(), before)
-
-
-def test_wall_odds_start_even_and_count_walls_within_the_tolerance_as_right():
-    odds = WallOdds(prior_cells=10, tolerance_cells=1)
-    assert odds.odds() == 1.0
-    occupied = np.zeros(SHAPE, bool)
-    occupied[:, 5] = True  # the real wall: column 5
-    judged = np.zeros(SHAPE, bool)
-    judged[:4, 4] = True  # drawn one cell off the wall: right
-    judged[:2, 5] = True  # on it: right
-    judged[6:9, 8] = True  # three cells off: wrong
-    odds.record(judged, occupied)
-    assert (odds.right, odds.wrong) == (6, 3)
-    assert odds.odds() == pytest.approx(16 / 13)
-    odds.record(np.zeros(SHAPE, bool), occupied)  # nothing judged: nothing changes
-    assert (odds.right, odds.wrong) == (6, 3)
-    strict = WallOdds(prior_cells=1, tolerance_cells=0)
-    strict.record(judged, occupied)
-    assert (strict.right, strict.wrong) == (2, 7)

@@ -187,30 +187,6 @@ def test_calibration_counts_predicted_cells_as_the_drone_observes_them(world):
     assert make_cg_provider(predictor="truth").belief is None  # (built on the first map)
 
 
-def test_wall_odds_judge_the_predicted_walls_the_drone_has_since_observed(world):
-    """``wall_odds = true``: the walls one planning map took from the prediction are judged once
-    the drone observes them, each once; the truth reference's walls are all right, so the odds
-    rise above even. Off, they stay even."""
-    y = world.start_xy[1]
-    for enabled in (False, True):
-        provider = make_cg_provider(predictor="truth", wall_odds=enabled, predicted_reach_m=1.0)
-        provider.reset(world)
-        ctx = ContextMap.like(world.map)
-        judged = 0
-        blocked = None
-        for step, x in enumerate((3.0, 4.5, 6.0, 7.5, 9.0, 9.0)):
-            provider.planning_map(Observation(ctx, _scan(world, ctx, (x, y)), t_s=step), world)
-            if blocked is not None:
-                judged += int((blocked & ctx.known).sum())
-            blocked = provider.belief_map() & ~ctx.known
-        if not enabled:
-            assert provider.wall_odds() == 1.0
-            continue
-        tally = provider._wall_odds
-        assert judged > 0 and (tally.right, tally.wrong) == (judged, 0)
-        assert provider.wall_odds() == pytest.approx((judged + 10) / 10)
-
-
 def test_cg_truth_preset_is_cg_with_the_truth_predictor():
     cg, ref = load_planner_config("cg"), load_planner_config("cg_truth")
     assert "reference" in ref.description.lower()

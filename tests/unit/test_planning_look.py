@@ -45,23 +45,6 @@ class _Maps:
         return pm
 
 
-class _PredictingMaps(_Maps):
-    """Scripted maps from a provider that reports how often its predicted walls came true."""
-
-    def __init__(self, odds: float, *maps: PlanningMap):
-        super().__init__(*maps)
-        self.odds = odds
-
-    def predicted_occupancy(self):
-        return None
-
-    def belief_map(self):
-        return None
-
-    def wall_odds(self) -> float:
-        return self.odds
-
-
 def _map(predicted_wall: bool, certain_block: bool = False) -> PlanningMap:
     """A wall at x 4.8-5.2 m from the south edge to y = 9.4 m between start and goal, predicted
     (reliability 0.3); optionally a certain block on the straight line (x 4.8-5.2, y 1.5-2.5)."""
@@ -76,11 +59,12 @@ def _map(predicted_wall: bool, certain_block: bool = False) -> PlanningMap:
     return PlanningMap(occ, rel, RES, (0.0, 0.0), "test")
 
 
-def _guidance(look_ratio: float, *maps: PlanningMap, provider: _Maps | None = None) -> ItbrGuidance:
+def _guidance(look_ratio: float, *maps: PlanningMap, look_odds: bool = False) -> ItbrGuidance:
     cfg = load_planner_config("cn")
-    cfg = dataclasses.replace(cfg, rrt=dataclasses.replace(cfg.rrt, look_ratio=look_ratio))
+    rrt = dataclasses.replace(cfg.rrt, look_ratio=look_ratio, look_odds=look_odds)
+    cfg = dataclasses.replace(cfg, rrt=rrt)
     world = World("open", OccupancyMap(np.zeros(SHAPE, bool), RES), START, GOAL)
-    guidance = ItbrGuidance(cfg, provider=provider or _Maps(*maps))
+    guidance = ItbrGuidance(cfg, provider=_Maps(*maps))
     guidance.reset(world, np.random.default_rng(0))
     return guidance
 
@@ -109,16 +93,24 @@ def test_predictions_hold_when_looking_costs_more_or_is_off():
         assert _length(guidance) > 14.0, ratio
 
 
-def test_the_look_ratio_scales_with_the_odds_the_provider_measured():
-    """The same wall and ratio 1: a provider whose walls have come true 3 times as often as not
-    keeps the detour (16.5 m > 10 m saved); one that has been wrong 3 times in 4 goes to look."""
-    for odds, looks in ((3.0, False), (1 / 3, True)):
-        provider = _PredictingMaps(odds, _map(predicted_wall=True))
-        guidance = _guidance(1.0, provider=provider)
-        assert guidance._predicting is provider
+def test_look_odds_mark_the_walls_in_the_way_and_scale_the_ratio():
+    """``rrt.look_odds``: the predicted cells round the first blocked point of the path with
+    predicted walls free are kept to be judged; the ratio is scaled by the odds judged so far:
+    walls that came true 3 times as often as not keep the detour (16.5 m > 10 m saved), walls
+    wrong 3 times in 4 send the drone to look."""
+    guidance = _guidance(1.0, _map(predicted_wall=True), look_odds=True)
+    guidance.update(0.0, _state(START), None)
+    assert guidance.last_plan.rrt_method == "look"  # even odds before any wall is judged
+    rows, cols = np.nonzero(guidance._look_odds.pending)
+    assert rows.size > 0
+    assert np.all((cols >= 48) & (cols < 52))  # cells of the predicted wall only ...
+    assert np.all(np.abs(rows * RES + RES / 2 - START[1]) < 0.5)  # ... where the line meets it
+    for right_m2, wrong_m2, looks in ((3.0, 0.5, False), (0.5, 3.0, True)):
+        guidance = _guidance(1.0, _map(predicted_wall=True), look_odds=True)
+        guidance._look_odds.right_m2, guidance._look_odds.wrong_m2 = right_m2, wrong_m2
         guidance.update(0.0, _state(START), None)
-        assert (guidance.last_plan.rrt_method == "look") == looks, odds
-        assert (_length(guidance) < 8.0) == looks, odds
+        assert (guidance.last_plan.rrt_method == "look") == looks, right_m2
+        assert (_length(guidance) < 8.0) == looks, right_m2
 
 
 def test_a_reused_detour_is_dropped_once_its_predicted_wall_is_gone():
