@@ -159,14 +159,12 @@ class RrtConfig(_Table):
     a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong); see
     ``look_odds``). That path is also flown when it crosses no predicted obstacle and is shorter
     (the reused belief path went stale when its predicted walls were observed free)."""
-    look_odds: bool = False
-    """Scale ``look_ratio`` by the odds measured on the map being flown: how often the predicted
-    walls that stood in the way of the path with them free turned out real once observed
-    (``cgsim.planning.look_odds``). Off: even odds throughout."""
-    look_odds_prior_m2: float = setting(0.5, gt=0)
-    """``look_odds``: area of walls judged right, and as much wrong, the odds start from."""
-    look_odds_tolerance_m: float = setting(0.4, ge=0, le=10)
-    """``look_odds``: a predicted wall is right when an observed obstacle lies this near it."""
+    look_odds: Literal["even", "reliability"] = setting("even", choices=("even", "reliability"))
+    """The odds P(right) / P(wrong) the look rule gives the predicted wall in its way, times
+    ``look_ratio``: ``"even"`` (1), or ``"reliability"``, read off the planning map: the mean
+    reliability r of the predicted cells round the first blocked point, taken as P(right) = 2 r
+    (a predicted cell's reliability lies below 0.5, the certain ones' bound; with the ``cg``
+    preset a wall all K samples back has r = 0.45, odds 9, one that half of them back ~0.8)."""
     k_nearest: bool = False
     """Rewire each new node over its k nearest tree nodes (OMPL's default) instead of the
     shrinking r-disc ball (Karaman and Frazzoli's RRT*): with the ball 1000 iterations cost

@@ -27,11 +27,16 @@ from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.config import ItbrConfig
 from cgsim.planning.field_cache import FieldCache, with_start_carved
-from cgsim.planning.look_odds import LookOdds
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
 from cgsim.planning.providers import make_provider
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
-from cgsim.planning.rrt import GridPlanner, MeanPath, first_blocked, path_length_m
+from cgsim.planning.rrt import (
+    GridPlanner,
+    MeanPath,
+    cells_within,
+    first_blocked,
+    path_length_m,
+)
 from cgsim.planning.sampler import (
     DefaultPolicy,
     effective_sample_size,
@@ -54,6 +59,11 @@ _TRAIL_KEEP = 600
 # clearance it has (the slack absorbs the brake's drift); nearer than 1 cm it holds.
 _ESCAPE_CLEARANCE_FRACTION = 0.9
 _ESCAPE_MIN_RADIUS_M = 0.01
+_MAX_WALL_P = 0.99
+"""``look_odds = "reliability"``: P(right) of a predicted wall is capped below 1 (finite odds)."""
+_WALL_STRETCH_M = 1.0
+"""``look_odds = "reliability"``: how far along the blocked path the wall in its way is read
+(through a wall and the inflation on both sides)."""
 
 
 @dataclass
@@ -126,8 +136,6 @@ class ItbrGuidance:
         """The latest path planned with predicted obstacles free (going to look, or the
         fallback when the belief map has no path)."""
         self._boxes: BoxWorld | None = None
-        self._look_odds: LookOdds | None = None
-        """With ``rrt.look_odds``: the odds of the walls that stood in the way, this flight."""
         self._fields = FieldCache()
         self.last_beta = config.sampler.beta
         """The inverse temperature of the latest ``sample_and_weight``."""
@@ -152,12 +160,6 @@ class ItbrGuidance:
         m = world.map
         frame = m.frame
         self._boxes = BoxWorld(frame, world.obstacle_height_m, self.config.safety.fcl_window_m)
-        rrt = self.config.rrt
-        self._look_odds = (
-            LookOdds(frame, rrt.look_odds_prior_m2, rrt.look_odds_tolerance_m)
-            if rrt.look_odds
-            else None
-        )
         self.last_plan = None
         self._reported_prediction = None
         self.stats = ItbrStats()
@@ -389,8 +391,6 @@ class ItbrGuidance:
         mean = self._solve(grid, previous, iterations, seed)
         self._prev_belief = mean
         certain = pm.certain(occupied)  # predicted (uncertain) obstacles free
-        if self._look_odds is not None:
-            self._look_odds.judge(pm.reliability >= 0.5, certain)
         if looking and mean.found and mean.method != "direct":
             free_grid = (
                 grid
@@ -399,7 +399,8 @@ class ItbrGuidance:
             )
             look = self._solve(free_grid, self._prev_free if reuse else None, iterations, seed)
             self._prev_free = look
-            mean = self._go_and_look(mean, look, grid, occupied & ~certain, inflation)
+            predicted = occupied & ~certain
+            mean = self._go_and_look(mean, look, grid, predicted, pm.reliability, inflation)
         if mean.method == "fallback":
             if (certain != occupied).any():
                 free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
@@ -419,27 +420,33 @@ class ItbrGuidance:
         look: MeanPath,
         belief_grid: GridPlanner,
         predicted: np.ndarray,
+        reliability: np.ndarray,
         inflation_m: float,
     ) -> MeanPath:
         """``look`` (planned with predicted obstacles free) instead of ``belief`` when it is
         shorter and either crosses no predicted obstacle or saves more than ``look_ratio`` x the
-        round trip to the first one it meets (see ``RrtConfig.look_ratio``); ``predicted``: the
-        predicted obstacle cells, ``inflation_m``: the grids' obstacle inflation."""
+        odds of the wall in its way x the round trip to the first predicted obstacle it meets
+        (see ``RrtConfig.look_ratio``, ``look_odds``). ``predicted``: the predicted obstacle
+        cells; ``reliability``: the planning map's; ``inflation_m``: the grids' inflation."""
         if not look.found:
             return belief
         saved = path_length_m(belief.path_xy) - path_length_m(look.path_xy)
         if saved <= 0:
             return belief
-        blocked = first_blocked(look.path_xy, belief_grid)
+        blocked = first_blocked(look.path_xy, belief_grid, _WALL_STRETCH_M)
         if blocked is None:
             return dataclasses.replace(look, method="shorter")
-        to_blocked, point = blocked
+        to_blocked, stretch = blocked
         ratio = self.config.rrt.look_ratio
-        if self._look_odds is not None:
-            # the walls that block it now are judged when seen, whichever path is flown
+        if self.config.rrt.look_odds == "reliability":
+            # the predicted cells that block the path there: within the inflation of its blocked
+            # stretch (the first blocked point alone touches only the wall's fringe, where fewer
+            # samples agree)
             radius = inflation_m + belief_grid.frame.resolution_m
-            self._look_odds.stood_in_way(point, radius, predicted)
-            ratio *= self._look_odds.odds()
+            wall = cells_within(belief_grid.frame, stretch, radius) & predicted
+            if wall.any():
+                p_right = min(2.0 * float(reliability[wall].mean()), _MAX_WALL_P)
+                ratio *= p_right / (1.0 - p_right)
         if saved > ratio * 2.0 * to_blocked:
             return dataclasses.replace(look, method="look")
         return belief

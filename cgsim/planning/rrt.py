@@ -73,21 +73,51 @@ def path_length_m(path_xy: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(np.asarray(path_xy, float), axis=0), axis=1).sum())
 
 
-def first_blocked(path_xy: np.ndarray, grid: GridPlanner) -> tuple[float, np.ndarray] | None:
+def first_blocked(
+    path_xy: np.ndarray, grid: GridPlanner, stretch_m: float = 0.0
+) -> tuple[float, np.ndarray] | None:
     """Arc length along a polyline to its first point that ``grid`` calls blocked (sampled every
-    half cell) and that point (x, y), or None when the whole polyline is valid there."""
+    half cell), and the (N, 2) points of the blocked stretch from there: the samples that stay
+    blocked over the next ``stretch_m`` of arc (N = 1 with 0). None when the whole polyline is
+    valid there."""
     step = 0.5 * grid.frame.resolution_m
     travelled = 0.0
+    first: float | None = None
+    points: list[np.ndarray] = []
     p = np.asarray(path_xy, dtype=float)
     for a, b in zip(p[:-1], p[1:], strict=True):
         seg = float(np.linalg.norm(b - a))
         n = max(1, int(np.ceil(seg / step)))
         for t in np.linspace(0.0, 1.0, n + 1):
             point = a + (b - a) * t
-            if not grid.is_valid(float(point[0]), float(point[1])):
-                return travelled + seg * float(t), point
+            arc = travelled + seg * float(t)
+            valid = grid.is_valid(float(point[0]), float(point[1]))
+            if first is not None and (valid or arc - first > stretch_m):
+                return first, np.array(points)
+            if not valid:
+                first = arc if first is None else first
+                points.append(point)
         travelled += seg
-    return None
+    return None if first is None else (first, np.array(points))
+
+
+def cells_within(frame: GridFrame, points_xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """(H, W) bool: the cells of ``frame`` whose centres lie within ``radius_m`` of any of the
+    points ``points_xy`` ((N, 2) or (2,), metres)."""
+    pts = np.asarray(points_xy, float).reshape(-1, 2)
+    mask = np.zeros(frame.shape, bool)
+    lo = frame.world_to_cell(pts.min(axis=0) - radius_m)
+    hi = frame.world_to_cell(pts.max(axis=0) + radius_m)
+    h, w = frame.shape
+    r0, r1 = max(int(lo[1]), 0), min(int(hi[1]) + 1, h)
+    c0, c1 = max(int(lo[0]), 0), min(int(hi[0]) + 1, w)
+    if r0 >= r1 or c0 >= c1:
+        return mask
+    rows, cols = np.mgrid[r0:r1, c0:c1]
+    centres = frame.cell_to_world(np.stack([cols, rows], axis=-1)).reshape(-1, 1, 2)
+    near = (np.sum((centres - pts[None]) ** 2, axis=-1) <= radius_m**2 + 1e-12).any(axis=1)
+    mask[r0:r1, c0:c1] = near.reshape(rows.shape)
+    return mask
 
 
 def distance_to_blocked_m(path_xy: np.ndarray, grid: GridPlanner) -> float | None:

@@ -13,7 +13,13 @@ from cgsim.planning.config import ItbrConfig, load_planner_config
 from cgsim.planning.field_cache import FieldCache, with_start_carved
 from cgsim.planning.itbr import ItbrGuidance
 from cgsim.planning.maps import PlanningMap
-from cgsim.planning.rrt import GridPlanner, distance_to_blocked_m, path_length_m
+from cgsim.planning.rrt import (
+    GridPlanner,
+    cells_within,
+    distance_to_blocked_m,
+    first_blocked,
+    path_length_m,
+)
 from cgsim.types import DroneState, GridFrame
 from cgsim.world.grid import OccupancyMap
 from cgsim.world.spec import World
@@ -45,21 +51,22 @@ class _Maps:
         return pm
 
 
-def _map(predicted_wall: bool, certain_block: bool = False) -> PlanningMap:
+def _map(predicted_wall: bool, certain_block: bool = False, wall_reliability: float = 0.3
+         ) -> PlanningMap:
     """A wall at x 4.8-5.2 m from the south edge to y = 9.4 m between start and goal, predicted
     (reliability 0.3); optionally a certain block on the straight line (x 4.8-5.2, y 1.5-2.5)."""
     occ = np.zeros(SHAPE, np.float32)
     rel = np.ones(SHAPE, np.float32)
     if predicted_wall:
         occ[:94, 48:52] = 1.0
-        rel[:94, 48:52] = 0.3
+        rel[:94, 48:52] = wall_reliability
     if certain_block:
         occ[15:25, 48:52] = 1.0
         rel[15:25, 48:52] = 1.0
     return PlanningMap(occ, rel, RES, (0.0, 0.0), "test")
 
 
-def _guidance(look_ratio: float, *maps: PlanningMap, look_odds: bool = False) -> ItbrGuidance:
+def _guidance(look_ratio: float, *maps: PlanningMap, look_odds: str = "even") -> ItbrGuidance:
     cfg = load_planner_config("cn")
     rrt = dataclasses.replace(cfg.rrt, look_ratio=look_ratio, look_odds=look_odds)
     cfg = dataclasses.replace(cfg, rrt=rrt)
@@ -93,24 +100,49 @@ def test_predictions_hold_when_looking_costs_more_or_is_off():
         assert _length(guidance) > 14.0, ratio
 
 
-def test_look_odds_mark_the_walls_in_the_way_and_scale_the_ratio():
-    """``rrt.look_odds``: the predicted cells round the first blocked point of the path with
-    predicted walls free are kept to be judged; the ratio is scaled by the odds judged so far:
-    walls that came true 3 times as often as not keep the detour (16.5 m > 10 m saved), walls
-    wrong 3 times in 4 send the drone to look."""
-    guidance = _guidance(1.0, _map(predicted_wall=True), look_odds=True)
-    guidance.update(0.0, _state(START), None)
-    assert guidance.last_plan.rrt_method == "look"  # even odds before any wall is judged
-    rows, cols = np.nonzero(guidance._look_odds.pending)
-    assert rows.size > 0
-    assert np.all((cols >= 48) & (cols < 52))  # cells of the predicted wall only ...
-    assert np.all(np.abs(rows * RES + RES / 2 - START[1]) < 0.5)  # ... where the line meets it
-    for right_m2, wrong_m2, looks in ((3.0, 0.5, False), (0.5, 3.0, True)):
-        guidance = _guidance(1.0, _map(predicted_wall=True), look_odds=True)
-        guidance._look_odds.right_m2, guidance._look_odds.wrong_m2 = right_m2, wrong_m2
+def test_look_odds_from_reliability_scale_the_ratio_by_the_walls_own_odds():
+    """``rrt.look_odds = "reliability"``: the wall in the way is given P(right) = 2 x its
+    reliability. Saving ~10 m for a ~5.5 m round trip: a wall all samples back (0.45: odds 9)
+    holds, one at 0.3 (odds 1.5: 8.4 m) or 0.1 (odds 0.25) is gone to look at; with even odds
+    the reliability does not matter."""
+    for odds, reliability, looks in (
+        ("reliability", 0.45, False),
+        ("reliability", 0.3, True),
+        ("reliability", 0.1, True),
+        ("even", 0.45, True),
+    ):
+        wall = _map(predicted_wall=True, wall_reliability=reliability)
+        guidance = _guidance(1.0, wall, look_odds=odds)
         guidance.update(0.0, _state(START), None)
-        assert (guidance.last_plan.rrt_method == "look") == looks, right_m2
-        assert (_length(guidance) < 8.0) == looks, right_m2
+        assert (guidance.last_plan.rrt_method == "look") == looks, (odds, reliability)
+        assert (_length(guidance) < 8.0) == looks, (odds, reliability)
+
+
+def test_cells_within_a_radius_of_points():
+    frame = GridFrame((20, 30), 0.2, (0.0, 0.0))
+    centre = frame.cell_to_world(np.array([10, 5]))
+    mask = cells_within(frame, centre, 0.45)
+    rows, cols = np.nonzero(mask)
+    assert mask.sum() == 21  # 2.25 cells: the 5 x 5 block round it less its 4 corners
+    assert rows.min() == 3 and rows.max() == 7 and cols.min() == 8 and cols.max() == 12
+    two = cells_within(frame, np.stack([centre, centre + [0.4, 0.0]]), 0.45)
+    assert two.sum() == 31 and (two & mask).sum() == 21  # the union of both discs
+    assert not cells_within(frame, np.array([-5.0, -5.0]), 0.45).any()  # off the map
+
+
+def test_first_blocked_gives_the_blocked_stretch():
+    occ = np.zeros((20, 40), bool)
+    occ[:, 20:22] = True  # a wall at x 2.0-2.2 m, inflated by 0.25 m
+    frame = GridFrame(occ.shape, RES, (0.0, 0.0))
+    grid = GridPlanner(occ, frame, 0.25, np.array([0.5, 1.0]), np.array([3.5, 1.0]))
+    path = np.array([[0.5, 1.0], [3.5, 1.0]])
+    arc, points = first_blocked(path, grid, stretch_m=2.0)
+    assert arc == pytest.approx(1.25, abs=0.06)
+    assert points[0, 0] == pytest.approx(1.75, abs=0.06)
+    assert 2.3 <= points[-1, 0] <= 2.45  # stops where the path is valid again
+    arc_short, short = first_blocked(path, grid, stretch_m=0.3)
+    assert arc_short == arc and short[-1, 0] == pytest.approx(2.05, abs=0.06)
+    assert len(first_blocked(path, grid)[1]) == 1
 
 
 def test_a_reused_detour_is_dropped_once_its_predicted_wall_is_gone():
