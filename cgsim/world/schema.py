@@ -37,7 +37,7 @@ class MapSpec:
 
     generator: str | None = None
     """A generator kind (:data:`~cgsim.world.generators.GENERATOR_KINDS`); or give ``file``."""
-    seed: int = 0
+    seed: int = setting(0, ge=0)
     """Generator seed."""
     params: dict[str, Any] = field(default_factory=dict)
     """Generator parameters (the fields of the kind's params dataclass)."""

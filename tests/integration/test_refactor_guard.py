@@ -8,7 +8,8 @@ RRT*, no hook on short final spans, the progress watchdog), for each shipped pre
 checkpoint and for the cg preset's 4 sampler steps (the cg case: 90.9053 m, against 90.9051 m
 recorded with 8 steps on another machine; the belief's probabilities do not depend on the step
 count), then for cg going to look at predicted walls (``rrt.look_ratio = 1``: the same cg case
-41.17 m).
+41.17 m), then for the look rule's odds from the wall's own reliability (``rrt.look_odds``:
+40.61 m, against 40.51 m at even odds).
 
 Flights are deterministic per seed on one machine and software stack, but not bit for bit across
 machines: the same code and seed on another machine gave ``dead_end`` cn seed 1 26.2841 m

@@ -201,14 +201,15 @@ def test_cg_truth_preset_is_cg_with_the_truth_predictor():
     assert opts["cg"] == CgProviderConfig(predictor_options={"steps": 4}, predicted_reach_m=1.0)
     assert opts["cg_truth"] == CgProviderConfig(predictor="truth")
     # nothing else differs (sampler, reward, RRT*, ...) but go and look: the ceiling trusts its
-    # perfect prediction (look_ratio 0), cg takes a prediction as likely wrong as right
+    # perfect prediction (look_ratio 0), cg goes to look at the odds of the wall in its way
     assert (ref.rrt.look_ratio, cg.rrt.look_ratio) == (0.0, 1.0)
+    assert (ref.rrt.look_odds, cg.rrt.look_odds) == ("even", "reliability")
     as_cg = dataclasses.replace(
         ref,
         name=cg.name,
         description=cg.description,
         provider_options=cg.provider_options,
-        rrt=dataclasses.replace(ref.rrt, look_ratio=cg.rrt.look_ratio),
+        rrt=dataclasses.replace(ref.rrt, look_ratio=cg.rrt.look_ratio, look_odds="reliability"),
     )
     assert as_cg == cg
 
