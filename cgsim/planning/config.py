@@ -162,7 +162,8 @@ class RrtConfig(_Table):
     look_odds: Literal["even", "reliability"] = setting("even", choices=("even", "reliability"))
     """The odds P(right) / P(wrong) the look rule gives the predicted wall in its way, times
     ``look_ratio``: ``"even"`` (1), or ``"reliability"``, read off the planning map: the mean
-    reliability r of the predicted cells round the first blocked point, taken as P(right) = 2 r
+    reliability r of the predicted cells along the blocked stretch of the path with predicted
+    walls free (within the inflation of its first 1 m blocked), taken as P(right) = 2 r
     (a predicted cell's reliability lies below 0.5, the certain ones' bound; with the ``cg``
     preset a wall all K samples back has r = 0.45, odds 9, one that half of them back ~0.8)."""
     k_nearest: bool = False

@@ -120,12 +120,6 @@ def cells_within(frame: GridFrame, points_xy: np.ndarray, radius_m: float) -> np
     return mask
 
 
-def distance_to_blocked_m(path_xy: np.ndarray, grid: GridPlanner) -> float | None:
-    """The arc length of :func:`first_blocked`, or None when the polyline is valid."""
-    blocked = first_blocked(path_xy, grid)
-    return None if blocked is None else blocked[0]
-
-
 class GridPlanner:
     """RRT* on one planning grid, obstacles inflated by ``inflation_m``."""
 

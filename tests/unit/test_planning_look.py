@@ -16,7 +16,6 @@ from cgsim.planning.maps import PlanningMap
 from cgsim.planning.rrt import (
     GridPlanner,
     cells_within,
-    distance_to_blocked_m,
     first_blocked,
     path_length_m,
 )
@@ -180,7 +179,7 @@ def test_every_search_grid_has_the_map_edge_for_a_wall_as_the_belief_grid():
     assert np.array_equal(free.valid, belief.valid)
     assert not free.valid[96:, 48:52].any()  # the gap along the edge is closed
     # the look rule's measure: a path along the edge is blocked from its first point
-    assert distance_to_blocked_m(np.array([[4.0, 9.9], [6.0, 9.9]]), free) == pytest.approx(0.0)
+    assert first_blocked(np.array([[4.0, 9.9], [6.0, 9.9]]), free)[0] == pytest.approx(0.0)
 
 
 def test_distance_to_blocked_and_path_length():
@@ -191,8 +190,8 @@ def test_distance_to_blocked_and_path_length():
     path = np.array([[0.5, 1.0], [1.0, 1.0], [3.5, 1.0]])
     assert path_length_m(path) == pytest.approx(3.0)
     # the inflated wall starts 0.25 m before its west edge: at x = 1.75 m, 1.25 m along
-    assert distance_to_blocked_m(path, grid) == pytest.approx(1.25, abs=0.06)
-    assert distance_to_blocked_m(np.array([[0.5, 1.0], [1.0, 1.5]]), grid) is None
+    assert first_blocked(path, grid)[0] == pytest.approx(1.25, abs=0.06)
+    assert first_blocked(np.array([[0.5, 1.0], [1.0, 1.5]]), grid) is None
 
 
 def test_look_ratio_must_not_be_negative():
