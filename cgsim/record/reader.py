@@ -190,7 +190,8 @@ def _read(path: Path, reader, summary) -> FlightLog:
     records = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     if F.META_RUN not in records:
         raise LogFormatError(f"{path}: an MCAP file but not a cgsim flight log (no '{F.META_RUN}')")
-    meta = F.decode_json_record(records[F.META_RUN])
+    meta = _json_record(path, records, F.META_RUN)
+    assert meta is not None  # checked above
     version = meta.get("format_version")
     if meta.get("format") != F.FORMAT_NAME or not isinstance(version, int):
         raise LogFormatError(f"{path}: '{F.META_RUN}' does not name the {F.FORMAT_NAME} format")
@@ -281,13 +282,18 @@ def _read(path: Path, reader, summary) -> FlightLog:
         plans=PlanFrames(np.array([t for t, _ in plans]), [r for _, r in plans], decode_plan),
         metrics=series,
         texts=texts,
-        summary=_json_record(records, F.META_SUMMARY),
-        recovered=_json_record(records, F.META_RECOVERED),
+        summary=_json_record(path, records, F.META_SUMMARY),
+        recovered=_json_record(path, records, F.META_RECOVERED),
     )
 
 
-def _json_record(records: dict[str, dict[str, str]], name: str) -> dict | None:
-    return F.decode_json_record(records[name]) if name in records else None
+def _json_record(path: Path, records: dict[str, dict[str, str]], name: str) -> dict | None:
+    if name not in records:
+        return None
+    try:
+        return F.decode_json_record(records[name])
+    except ValueError as exc:  # a damaged value: not JSON
+        raise LogFormatError(f"{path}: metadata record '{name}' is damaged: {exc}") from exc
 
 
 # --- log_info ------------------------------------------------------------------------------
@@ -326,7 +332,7 @@ def log_info(path: str | Path) -> dict:
         start_ns, end_ns, total = min(times, default=0), max(times, default=0), len(times)
         records = {m.name: dict(m.metadata) for m in scan.metadata}
         complete = False
-    run = _json_record(records, F.META_RUN)
+    run = _json_record(path, records, F.META_RUN)
     t0_ns = F.log_start_ns(run)  # times below are simulation time, as read_log gives them
     return {
         "path": str(path),
@@ -350,6 +356,6 @@ def log_info(path: str | Path) -> dict:
         ],
         "metadata": sorted(records),
         "run": run,
-        "summary": _json_record(records, F.META_SUMMARY),
-        "recovered": _json_record(records, F.META_RECOVERED),
+        "summary": _json_record(path, records, F.META_SUMMARY),
+        "recovered": _json_record(path, records, F.META_RECOVERED),
     }

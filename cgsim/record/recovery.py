@@ -41,10 +41,13 @@ def recover(
 
     topics = {cid: ch.topic for cid, ch in scan.channels.items()}
     per_topic = Counter(topics.get(m.channel_id, "?") for m in scan.messages)
-    names = [m.name for m in scan.metadata]
+    # MCAP metadata carries no checksum: a cgsim record whose values are no longer JSON is left
+    # out (and named in the report), so that the salvaged file reads
+    damaged_records = [m.name for m in scan.metadata if _is_damaged(m)]
+    names = [m.name for m in scan.metadata if m.name not in damaged_records]
     run = next((m for m in scan.metadata if m.name == F.META_RUN), None)
     # log times are wall clock from the flight's start (format 3): report simulated seconds
-    t0_ns = F.log_start_ns(F.decode_json_record(dict(run.metadata)) if run else None)
+    t0_ns = F.log_start_ns(None if run is None or _is_damaged(run) else _decoded(run))
     times = [m.log_time - t0_ns for m in scan.messages]
     report = {
         "source": str(src),
@@ -59,6 +62,7 @@ def recover(
         "first_log_time_s": min(times, default=0) / 1e9,
         "last_log_time_s": max(times, default=0) / 1e9,
         "metadata_kept": names,
+        "metadata_damaged": damaged_records,
         "had_summary": F.META_SUMMARY in names,
         "cgsim_log": F.META_RUN in names,
     }
@@ -80,7 +84,7 @@ def recover(
             for cid, ch in scan.channels.items()
         }
         for m in scan.metadata:
-            if m.name != F.META_RECOVERED:
+            if m.name != F.META_RECOVERED and m.name not in damaged_records:
                 writer.add_metadata(m.name, m.metadata)
         for a in scan.attachments:
             writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
@@ -92,3 +96,18 @@ def recover(
         writer.finish()
     os.replace(tmp, out)
     return report
+
+
+def _decoded(record) -> dict:
+    return F.decode_json_record(dict(record.metadata))
+
+
+def _is_damaged(record) -> bool:
+    """A cgsim metadata record (JSON values) that no longer decodes; others are kept as they are."""
+    if not record.name.startswith("cgsim."):
+        return False
+    try:
+        _decoded(record)
+    except ValueError:
+        return True
+    return False

@@ -49,6 +49,12 @@ def read_map(spec: MapSpec, source: str = "") -> OccupancyMap:
     where = f"{source}: " if source else ""
     if spec.generator is not None:
         params = dict(spec.params)
+        for key, field in (("kind", "map.generator"), ("seed", "map.seed")):
+            if key in params:  # generate()'s own arguments, given in [map] itself
+                raise ConfigError(
+                    f"{where}field 'map.params.{key}' = {params[key]!r}: not a generator "
+                    f"parameter; set '{field}' instead"
+                )
         if spec.resolution_m is not None:
             params["resolution_m"] = spec.resolution_m
         _check_generated_size(spec.generator, params, where)

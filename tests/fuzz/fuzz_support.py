@@ -3,6 +3,8 @@ mutations of a valid TOML table, and a small TOML writer for the mutated tables.
 
 Settings keep the whole suite well under a minute: few examples, small inputs, a fixed seed
 (``derandomize``) so a run is repeatable, no example database written into the checkout.
+A deeper search, by hand: ``CGSIM_FUZZ_SCALE=50 pytest tests/fuzz`` runs 50x the examples with
+fresh random draws (hypothesis prints the seed that reproduces a failure).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -22,10 +25,11 @@ from cgsim.errors import CgsimError
 
 
 def fuzz_settings(examples: int) -> settings:
+    scale = int(os.environ.get("CGSIM_FUZZ_SCALE", "1"))
     return settings(
-        max_examples=examples,
+        max_examples=examples * max(scale, 1),
         deadline=None,
-        derandomize=True,
+        derandomize=scale <= 1,
         database=None,
         suppress_health_check=[
             HealthCheck.too_slow,

@@ -138,3 +138,23 @@ def test_cli_reports_errors_without_traceback(tmp_path, capsys, complete_log):
     assert cli_main(["log", "info", str(complete_log)]) == 0
     out = capsys.readouterr().out
     assert "foxglove.LaserScan" in out and "complete" in out
+
+
+def test_a_damaged_metadata_value_is_a_log_format_error(complete_log, tmp_path):
+    """MCAP metadata records carry no checksum: a flipped byte in a value reaches the JSON
+    decoder. Reading names the file and the record; recovery still salvages the flight."""
+    data = complete_log.read_bytes()
+    value = b'"success"'
+    assert data.count(value) == 1  # in the summary record (the summary section indexes it)
+    bad = tmp_path / "bad_summary.mcap"
+    bad.write_bytes(data.replace(value, b'{success"'))  # same length: the framing stays valid
+    for read in (read_log, log_info):
+        with pytest.raises(LogFormatError, match="metadata record 'cgsim.summary' is damaged") as e:
+            read(bad)
+        assert str(bad) in str(e.value)
+    report = recover(bad, tmp_path / "salvaged.mcap")
+    assert report["stopped_at"].startswith("CRCValidationError")  # at the data section's end
+    assert report["messages_kept"] == log_info(complete_log)["message_count"]
+    assert report["metadata_damaged"] == ["cgsim.summary"]
+    salvaged = read_log(tmp_path / "salvaged.mcap")  # as a flight killed before its summary
+    assert salvaged.summary is None and len(salvaged.states) == 301

@@ -142,6 +142,11 @@ def test_other_errors(tmp_path: Path) -> None:
     np.save(tmp_path / "d.npy", np.zeros(3))
     with pytest.raises(MapFormatError, match="2D array"):
         load_map(tmp_path / "d.npy")
+    np.save(tmp_path / "h.npy", np.zeros((3, 3), dtype=bool))  # a damaged header: odd literal
+    head = (tmp_path / "h.npy").read_bytes()
+    (tmp_path / "h.npy").write_bytes(head.replace(b"(3, 3), }", b"(3, 3), |"))
+    with pytest.raises(MapFormatError, match="h.npy: not a readable .npy array"):
+        load_map(tmp_path / "h.npy")
 
 
 def test_png_threshold_and_alpha(tmp_path: Path) -> None:

@@ -114,6 +114,7 @@ def test_toml_path_and_relative_map_file(tmp_path: Path) -> None:
         (('generator = "dead_end"\n', ""), ConfigError, "exactly one of 'generator'"),
         (('"dead_end"\nseed', '"maze"\nseed'), ConfigError, "'map.generator' = 'maze'"),
         (("size_m", "sise_m"), ConfigError, r"\[map.params\].*'sise_m'"),
+        (("{ size_m", "{ seed = 3, size_m"), ConfigError, "'map.params.seed' = 3.*'map.seed'"),
         (('description = "test"', "description = 3"), ConfigError, "'description' = 3"),
         (
             ("[map]", 'obstacle_height_m = "tall"\n[map]'),

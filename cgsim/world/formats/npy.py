@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tokenize
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,8 @@ def load_npy(path: Path, resolution_m: float) -> OccupancyMap:
     """Read a ``.npy`` occupancy array (True / 1 = occupied)."""
     try:
         arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
+    # a damaged header reaches numpy's parser of Python literals: SyntaxError or TokenError
+    except (ValueError, OSError, EOFError, SyntaxError, tokenize.TokenError) as exc:
         raise MapFormatError(f"{path}: not a readable .npy array ({exc})") from None
     if arr.ndim != 2 or arr.size == 0:
         raise MapFormatError(f"{path}: expected a non-empty 2D array, got shape {arr.shape}")
