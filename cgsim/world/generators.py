@@ -59,8 +59,25 @@ def generate(kind: str, seed: int, **params: object) -> OccupancyMap:
         raise ConfigError(f"generator {kind!r}: seed must be an integer, got {seed!r}")
     fn, cls = _GENERATORS[kind]
     p: Any = from_table(cls, params, where=f"generator {kind!r}")
+    _check_lengths_fit(kind, p, params)
     occ = fn(int(seed), p)
     return OccupancyMap(occ, p.resolution_m, (0.0, 0.0), name=f"{kind}(seed={seed})")
+
+
+_EXTENT_FIELDS = ("resolution_m", "size_m", "size_y_m")
+
+
+def _check_lengths_fit(kind: str, p: Any, given: dict[str, object]) -> None:
+    """A length given in metres (a ``*_m`` field) must fit in the map: a wall or a gap longer than
+    the map's larger side means nothing, and a huge one (1e308 m) overflows the cell count."""
+    extent = max(p.size_m, p.size_y_m if p.size_y_m is not None else p.size_m)
+    for name in given:
+        value = getattr(p, name)
+        if name.endswith("_m") and name not in _EXTENT_FIELDS and abs(value) > extent:
+            raise ConfigError(
+                f"generator {kind!r}: field {name!r} = {value!r}: longer than the map "
+                f"({extent:g} m, its size_m / size_y_m)"
+            )
 
 
 __all__ = [

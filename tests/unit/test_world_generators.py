@@ -90,6 +90,10 @@ def test_bad_kind_and_params_raise() -> None:
         generate("dead_end", 0, n_clutter=2.5)
     with pytest.raises(ConfigError, match="field 'size_m' = inf: must be a finite number"):
         generate("forest", 0, size_m=float("inf"))
+    with pytest.raises(ConfigError, match=r"'u_width_m' = 1e\+308: longer than the map \(24 m"):
+        generate("dead_end", 0, u_width_m=1e308)  # would overflow the cell count
+    with pytest.raises(ConfigError, match="'radius_max_m' = 30.0: longer than the map"):
+        generate("forest", 0, size_m=20.0, size_y_m=25.0, radius_max_m=30.0)
     with pytest.raises(ConfigError, match="seed must be an integer"):
         generate("rooms", 1.5)  # type: ignore[arg-type]
 
