@@ -131,7 +131,8 @@ class GridFrame:
     def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
         """World points (..., 2) in metres -> int64 cells (..., 2) as (ix, iy); may lie off
         the grid."""
-        rel = (np.asarray(xy, dtype=float) - np.asarray(self.origin_xy)) / self.resolution_m
+        with np.errstate(over="ignore"):  # a point at 1e308 m overflows to inf, clipped below
+            rel = (np.asarray(xy, dtype=float) - np.asarray(self.origin_xy)) / self.resolution_m
         return np.clip(np.floor(rel), -_CELL_LIMIT, _CELL_LIMIT).astype(np.int64)
 
     def cell_to_world(self, cells: np.ndarray) -> np.ndarray:
