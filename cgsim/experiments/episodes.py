@@ -16,6 +16,7 @@ from typing import Any
 from cgsim.errors import CgsimError, ConfigError, WorldError
 from cgsim.experiments.config import SweepConfig
 from cgsim.planning import list_planner_presets, load_planner_config
+from cgsim.planning.providers import make_provider
 from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
 from cgsim.world.build import build_world
 from cgsim.world.schema import WorldSpec
@@ -59,7 +60,9 @@ class EpisodeSpec:
 
 # --- planners and sensors ------------------------------------------------------------------------
 def check_planner(name: str, source: str, index: int) -> None:
-    """Raise ConfigError unless ``name`` is a planner preset (or TOML) that loads right now."""
+    """Raise ConfigError unless ``name`` is a planner preset (or TOML) that loads right now and
+    whose provider builds with its ``provider_options`` (which the planner file alone does not
+    check: a cg preset's options reach its predictor, loaded here once, when it is built)."""
     field = f"planners[{index}]"
     if not name.endswith(".toml"):
         known = list_planner_presets()
@@ -69,7 +72,8 @@ def check_planner(name: str, source: str, index: int) -> None:
                 f"(available now: {', '.join(sorted(known))})"
             )
     try:
-        load_planner_config(name)
+        planner = load_planner_config(name)
+        make_provider(planner.provider, planner.provider_options, planner.source or planner.name)
     except CgsimError as exc:
         raise ConfigError(f"{source}: {field}: {exc}") from None
 

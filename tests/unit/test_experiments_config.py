@@ -9,6 +9,7 @@ import pytest
 from cgsim.errors import ConfigError
 from cgsim.experiments.config import list_studies, load_sweep_config, parse_sweep_config
 from cgsim.experiments.episodes import plan_episodes
+from cgsim.paths import PLANNERS_DIR
 
 BASE = """
 name = "t"
@@ -113,12 +114,29 @@ def test_registry_checks_fail_before_flights(tmp_path):
         (BASE.replace("[368, 621, 128, 102]", "[1000, 621, 128, 102]"), "world 'court'"),
         (text.replace('"cn"]', '"no_such_planner"]'), "planners[1]: unknown planner preset"),
         (text.replace('name = "t"', 'name = "t"\nsensor = "sonar"'), "field 'sensor'"),
+        (  # loads as a planner file; its provider (and predictor) options fail when built
+            text.replace('"cn"]', f'"{cg_variant(tmp_path, "k = 4", "k = 1.5")}"]'),
+            "'provider_options.k' = 1.5",
+        ),
+        (
+            text.replace('"cn"]', f'"{cg_variant(tmp_path, "steps = 4", "steps = 0")}"]'),
+            "sampler.steps' = 0",
+        ),
     ]
     for body, needle in cases:
         path = write(tmp_path, body)
         with pytest.raises(ConfigError) as info:
             plan_episodes(load_sweep_config(path))
         assert needle in str(info.value) and str(path) in str(info.value)
+
+
+def cg_variant(folder: Path, old: str, new: str) -> Path:
+    """The shipped cg preset with one value changed, as a planner file in ``folder``."""
+    text = (PLANNERS_DIR / "cg.toml").read_text()
+    assert old in text
+    path = folder / f"cg_{len(list(folder.glob('cg_*.toml')))}.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
 
 
 def test_glob_expands_dead_end_presets(tmp_path):
