@@ -6,6 +6,12 @@ space that RRT*'s checks step by. Between scans the thresholded obstacles rarely
 context-neutral map gains free cells far more often than obstacles), so both are cached and
 keyed by the obstacle grid itself (an exact comparison, a few microseconds). Reliability changes
 every scan; it is gathered from the cached nearest-obstacle indices each time.
+
+When obstacles were only added and every obstacle is certain (reliability 1, as on the
+context-neutral map), the nearest obstacle is not needed and both transforms are updated in a
+window round the new cells (:mod:`cgsim.planning.incremental_edt`, equal to the whole transform
+bit for bit): on large real maps, where a scan adds walls at most replans, the transforms were
+most of a flight's time.
 """
 
 from __future__ import annotations
@@ -15,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cgsim.planning.fields import disk_cells, walled_edge_distance_m
+from cgsim.planning.fields import disk_cells, edge_distance_m, walled_edge_transform
+from cgsim.planning.incremental_edt import distance_with_added
 from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
@@ -44,11 +51,40 @@ def inflated_grid(
     Around each point of ``carve_xy`` a disc (inflation + 1.5 cells) is made valid (never through
     raw obstacles), so a drone or a goal inside inflated space still has a way out / in.
     """
+    valid = valid_cells(occupied, edge_distance_m, frame, inflation_m, carve_xy)
+    clear = ndimage.distance_transform_edt(valid) if (~valid).any() else np.full(valid.shape, 1e6)
+    return InflatedGrid(occupied, valid, _cells_view(clear))
+
+
+def valid_cells(
+    occupied: np.ndarray,
+    edge_distance_m: np.ndarray,
+    frame: GridFrame,
+    inflation_m: float,
+    carve_xy: tuple[np.ndarray, ...] = (),
+) -> np.ndarray:
+    """The cells a drone centre may occupy (see :func:`inflated_grid`)."""
     valid = (edge_distance_m >= inflation_m) & ~occupied
     for xy in carve_xy:
         valid |= carve_disc(frame, occupied, inflation_m, xy)
-    clear = ndimage.distance_transform_edt(valid) if (~valid).any() else np.full(valid.shape, 1e6)
-    return InflatedGrid(occupied, valid, _cells_view(clear))
+    return valid
+
+
+def _updated_inflated(
+    previous: InflatedGrid,
+    occupied: np.ndarray,
+    edge_distance_m: np.ndarray,
+    frame: GridFrame,
+    inflation_m: float,
+    carve_xy: tuple[np.ndarray, ...],
+) -> InflatedGrid | None:
+    """:func:`inflated_grid` from ``previous`` when cells only left the valid set (None: not)."""
+    valid = valid_cells(occupied, edge_distance_m, frame, inflation_m, carve_xy)
+    if (valid & ~previous.valid).any() or previous.valid.all():
+        return None
+    prev_clear = np.frombuffer(previous.clear_cells, dtype=np.float64).reshape(valid.shape)
+    clear = distance_with_added(prev_clear, previous.valid & ~valid)
+    return None if clear is None else InflatedGrid(occupied, valid, _cells_view(clear))
 
 
 def carve_disc(
@@ -88,7 +124,10 @@ def _cells_view(clear: np.ndarray) -> memoryview:
 class _ObstacleFields:
     occupied: np.ndarray  # (H, W) bool: the key
     distance_m: np.ndarray  # (H, W) float32 edge distance
-    nearest: np.ndarray  # (H, W) flat index into the edge-padded grid of the nearest obstacle
+    padded_cells: np.ndarray  # (H + 2, W + 2) float64: the transform it came from, in cells
+    nearest: np.ndarray | None
+    """(H, W) flat index into the edge-padded grid of the nearest obstacle; None when the
+    fields were updated without it (every obstacle certain)."""
 
 
 class FieldCache:
@@ -110,17 +149,26 @@ class FieldCache:
         """(frame, edge distance (H, W) m, reliability of the nearest obstacle (H, W))."""
         frame = pm.frame
         occ = pm.occupied(threshold)
+        # the padding ring (the map edge) is a certain obstacle: with every obstacle certain,
+        # the nearest one's reliability is 1 wherever it is
+        all_certain = bool((pm.reliability[occ] == 1.0).all())
         entry = self._obstacles
-        if entry is not None and entry.occupied.shape == occ.shape and np.array_equal(
-            entry.occupied, occ
+        same = entry is not None and entry.occupied.shape == occ.shape
+        if (
+            entry is not None
+            and same
+            and np.array_equal(entry.occupied, occ)
+            and (all_certain or entry.nearest is not None)
         ):
             self.hits += 1
         else:
             self.misses += 1
-            entry = _obstacle_fields(occ, pm.resolution_m)
+            previous = entry if same and all_certain else None
+            entry = _obstacle_fields(occ, pm.resolution_m, previous)
             self._obstacles = entry
-            self._inflated = None  # keyed on the same obstacles
-        # the padding ring (the map edge) is a certain obstacle
+        if all_certain:
+            return frame, entry.distance_m, np.ones(occ.shape, np.float32)
+        assert entry.nearest is not None  # computed whole when an obstacle is uncertain
         padded_rel = np.pad(pm.reliability, 1, constant_values=1.0)
         rel = padded_rel.ravel()[entry.nearest].astype(np.float32, copy=False)
         return frame, entry.distance_m, rel
@@ -137,18 +185,30 @@ class FieldCache:
         key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m),
                tuple(np.asarray(goal_xy, float).tolist()))
         cached = self._inflated
-        if (
-            cached is not None
-            and cached[0] == key
-            and np.array_equal(cached[1].occupied, occupied)
-        ):
-            return cached[1]
+        if cached is not None and cached[0] == key:
+            if np.array_equal(cached[1].occupied, occupied):
+                return cached[1]
+            grid = _updated_inflated(
+                cached[1], occupied, edge_distance_m, frame, inflation_m, (goal_xy,)
+            )
+            if grid is not None:
+                self._inflated = (key, grid)
+                return grid
         grid = inflated_grid(occupied, edge_distance_m, frame, inflation_m, (goal_xy,))
         self._inflated = (key, grid)
         return grid
 
 
-def _obstacle_fields(occ: np.ndarray, resolution_m: float) -> _ObstacleFields:
-    # the map edge is a wall; ``nearest`` indexes the grid padded with it
-    dist_m, nearest = walled_edge_distance_m(occ, resolution_m)
-    return _ObstacleFields(occ.copy(), dist_m, nearest)
+def _obstacle_fields(
+    occ: np.ndarray, resolution_m: float, previous: _ObstacleFields | None = None
+) -> _ObstacleFields:
+    """The fields of ``occ``: updated from ``previous`` (without ``nearest``) where obstacles
+    were only added to it, else whole (the map edge a wall; ``nearest`` indexes the grid padded
+    with it)."""
+    if previous is not None and not (previous.occupied & ~occ).any():
+        added = np.pad(occ & ~previous.occupied, 1, constant_values=False)
+        cells = distance_with_added(previous.padded_cells, added)
+        if cells is not None:
+            return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, None)
+    cells, nearest = walled_edge_transform(occ)
+    return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, nearest)

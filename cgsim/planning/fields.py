@@ -30,12 +30,24 @@ def walled_edge_distance_m(
     of obstacle cells. Returns (distance (H, W) float32 m, >= 0; nearest (H, W) flat index into
     the padded (H + 2, W + 2) grid of the obstacle cell that distance is to).
     """
+    cells, nearest = walled_edge_transform(occupied)
+    return edge_distance_m(cells, resolution_m), nearest
+
+
+def walled_edge_transform(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The transform behind :func:`walled_edge_distance_m`: (distance (H + 2, W + 2) float64 in
+    cells between cell centres on the padded grid, nearest (H, W) as there)."""
     padded = np.pad(np.asarray(occupied, dtype=bool), 1, constant_values=True)
     dist, (iy, ix) = ndimage.distance_transform_edt(~padded, return_indices=True)
-    # to the obstacle cell's edge rather than its centre (half a cell closer)
-    dist_m = np.maximum(dist[1:-1, 1:-1] * resolution_m - 0.5 * resolution_m, 0.0)
     nearest = (iy * padded.shape[1] + ix)[1:-1, 1:-1]
-    return dist_m.astype(np.float32), nearest
+    return dist, nearest
+
+
+def edge_distance_m(padded_cells: np.ndarray, resolution_m: float) -> np.ndarray:
+    """(H, W) float32 metres to the nearest obstacle cell's edge (half a cell closer than its
+    centre) from the padded transform of :func:`walled_edge_transform`."""
+    dist_m = np.maximum(padded_cells[1:-1, 1:-1] * resolution_m - 0.5 * resolution_m, 0.0)
+    return dist_m.astype(np.float32)
 
 
 def disk_cells(

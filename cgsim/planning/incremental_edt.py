@@ -1,0 +1,60 @@
+"""The Euclidean distance transform after features were added, recomputed only where it can change.
+
+A scan adds a few obstacle cells near the drone; the whole-map transform then costs ~56 ms on a
+1089 x 1331-cell house plan, ~90 % of which is spent where nothing changed. With features only
+added, the new distance is ``min(old, distance to the added cells)``, and a cell can only move if
+it lies nearer an added cell than its old distance. So the distance to the added cells is taken
+in a window round them, wide enough that every cell outside it is at least as near an old feature
+as the window is wide; outside, nothing changes. The result equals scipy's whole-map transform
+bit for bit (both are the square root of the same integer sum).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+_FIRST_MARGIN_CELLS = 8
+_MAX_WINDOW_FRACTION = 0.5
+"""A window above this share of the grid is transformed whole instead (no cheaper)."""
+
+
+def distance_with_added(prev_dist: np.ndarray, added: np.ndarray) -> np.ndarray | None:
+    """``scipy.ndimage.distance_transform_edt(~features)`` for the features behind ``prev_dist``
+    (its result, float64 cells) plus the cells ``added``; None where a whole transform is as
+    cheap (the window would cover most of the grid). ``prev_dist`` is not changed."""
+    ys, xs = np.nonzero(added)
+    if len(ys) == 0:
+        return prev_dist.copy()
+    h, w = prev_dist.shape
+    box = (int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1)
+    margin = _FIRST_MARGIN_CELLS
+    rows, cols = _window(box, margin, h, w)
+    outside = _max_outside(prev_dist, rows, cols)
+    if outside > margin:
+        # every cell outside a window this wide is nearer an old feature than any added one
+        margin = math.ceil(outside)
+        rows, cols = _window(box, margin, h, w)
+    if (rows.stop - rows.start) * (cols.stop - cols.start) > _MAX_WINDOW_FRACTION * h * w:
+        return None
+    local = ndimage.distance_transform_edt(~added[rows, cols])
+    out = prev_dist.copy()
+    np.minimum(out[rows, cols], local, out=out[rows, cols])
+    return out
+
+
+def _window(box: tuple[int, int, int, int], margin: int, h: int, w: int) -> tuple[slice, slice]:
+    y0, y1, x0, x1 = box
+    return (
+        slice(max(0, y0 - margin), min(h, y1 + margin)),
+        slice(max(0, x0 - margin), min(w, x1 + margin)),
+    )
+
+
+def _max_outside(dist: np.ndarray, rows: slice, cols: slice) -> float:
+    """The largest value of ``dist`` outside the window (0 when the window is the grid)."""
+    parts = [dist[: rows.start], dist[rows.stop :], dist[rows, : cols.start]]
+    parts.append(dist[rows, cols.stop :])
+    return max((float(p.max()) for p in parts if p.size), default=0.0)

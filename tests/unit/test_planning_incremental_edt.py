@@ -1,0 +1,86 @@
+"""The windowed distance update equals scipy's whole transform bit for bit, and the field cache
+that uses it gives the fields a fresh cache computes, scan after scan of a growing map."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from cgsim.planning import field_cache
+from cgsim.planning.field_cache import FieldCache, inflated_grid
+from cgsim.planning.incremental_edt import distance_with_added
+from cgsim.planning.maps import PlanningMap
+
+
+def growing_maps(seed: int, shape=(120, 150), steps=25):
+    """Obstacle grids that only gain cells: wall stubs and blocks near a wandering point, as
+    scans add them, inside a boundary wall (as the planner's padded grid has)."""
+    rng = np.random.default_rng(seed)
+    occ = np.zeros(shape, bool)
+    occ[[0, -1], :] = occ[:, [0, -1]] = True
+    y, x = shape[0] // 2, shape[1] // 2
+    for _ in range(steps):
+        y = int(np.clip(y + rng.integers(-12, 13), 0, shape[0] - 1))
+        x = int(np.clip(x + rng.integers(-12, 13), 0, shape[1] - 1))
+        for _ in range(rng.integers(0, 4)):
+            dy, dx = rng.integers(-20, 21, 2)
+            hy, hx = rng.integers(1, 12, 2)
+            occ[max(0, y + dy) : y + dy + hy, max(0, x + dx) : x + dx + hx] = True
+        yield occ.copy()
+
+
+def test_update_equals_the_whole_transform() -> None:
+    used_window = 0
+    for seed in range(4):
+        previous = None
+        for occ in growing_maps(seed):
+            whole = ndimage.distance_transform_edt(~occ) if occ.any() else None
+            if previous is not None and whole is not None:
+                prev_occ, prev_dist = previous
+                updated = distance_with_added(prev_dist, occ & ~prev_occ)
+                if updated is not None:
+                    used_window += 1
+                    assert np.array_equal(updated, whole)  # bit for bit
+            if whole is not None:
+                previous = (occ, whole)
+    assert used_window > 60  # most steps were windowed (measured 75 of 96)
+
+
+def test_cache_fields_equal_fresh_ones_on_a_growing_certain_map(monkeypatch) -> None:
+    windowed = []
+
+    def counted(prev, added):
+        out = distance_with_added(prev, added)
+        windowed.append(out is not None)
+        return out
+
+    monkeypatch.setattr(field_cache, "distance_with_added", counted)
+    cache = FieldCache()
+    goal = np.array([20.0, 9.0])
+    for occ in growing_maps(7, shape=(110, 230), steps=30):
+        pm = PlanningMap(occ.astype(np.float32), np.ones(occ.shape, np.float32), 0.1, (0.0, 0.0))
+        frame, dist, rel = cache.obstacle_fields(pm, 0.5)
+        fresh_frame, fresh_dist, fresh_rel = FieldCache().obstacle_fields(pm, 0.5)
+        assert np.array_equal(dist, fresh_dist) and np.array_equal(rel, fresh_rel)
+        grid = cache.inflated(occ, dist, frame, 0.25, goal)
+        fresh = inflated_grid(occ, fresh_dist, fresh_frame, 0.25, (goal,))
+        assert np.array_equal(grid.valid, fresh.valid)
+        assert bytes(grid.clear_cells) == bytes(fresh.clear_cells)
+    assert sum(windowed) > 20  # both fields (measured 36 of 36 tries)
+
+
+def test_uncertain_obstacles_still_get_their_nearest_reliability() -> None:
+    occ = np.zeros((40, 40), bool)
+    occ[10, 5:30] = True
+    rel = np.ones(occ.shape, np.float32)
+    cache = FieldCache()
+    cache.obstacle_fields(PlanningMap(occ.astype(np.float32), rel, 0.1, (0.0, 0.0)), 0.5)
+    occ2 = occ.copy()
+    occ2[30, 5:30] = True  # a predicted wall: reliability 0.2
+    rel2 = rel.copy()
+    rel2[30, 5:30] = 0.2
+    pm = PlanningMap(occ2.astype(np.float32), rel2, 0.1, (0.0, 0.0))
+    _, dist, got = cache.obstacle_fields(pm, 0.5)
+    _, fresh_dist, want = FieldCache().obstacle_fields(pm, 0.5)
+    assert np.array_equal(dist, fresh_dist) and np.array_equal(got, want)
+    assert got[28, 15] == np.float32(0.2) and got[12, 15] == 1.0
