@@ -27,6 +27,11 @@ from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
 
+WINDOWED_UPDATES = True
+"""Update the transforms in a window when obstacles were only added (False: always whole; the
+results are the same, only slower: for timing the two against each other)."""
+
+
 @dataclass
 class InflatedGrid:
     """The cells a drone centre may occupy (obstacles inflated) and their clearance."""
@@ -163,7 +168,7 @@ class FieldCache:
             self.hits += 1
         else:
             self.misses += 1
-            previous = entry if same and all_certain else None
+            previous = entry if same and all_certain and WINDOWED_UPDATES else None
             entry = _obstacle_fields(occ, pm.resolution_m, previous)
             self._obstacles = entry
         if all_certain:
@@ -185,7 +190,7 @@ class FieldCache:
         key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m),
                tuple(np.asarray(goal_xy, float).tolist()))
         cached = self._inflated
-        if cached is not None and cached[0] == key:
+        if WINDOWED_UPDATES and cached is not None and cached[0] == key:
             if np.array_equal(cached[1].occupied, occupied):
                 return cached[1]
             grid = _updated_inflated(
