@@ -26,7 +26,6 @@ from cgsim.planning.incremental_edt import distance_with_added
 from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
-
 WINDOWED_UPDATES = True
 """Update the transforms in a window when obstacles were only added (False: always whole; the
 results are the same, only slower: for timing the two against each other)."""
