@@ -2,13 +2,14 @@
 fails with a CgsimError, never a traceback or a hang.
 
 Loading is not enough: a value inside its range can still break a flight (a one-step horizon,
-a tiny replan period, a huge sample count). Each example flies a 12 m dead end for at most 3 s
-of simulated time, no log; the test's timeout turns a hang into a failure.
+a tiny replan period, a huge sample count). Each example flies the `dead_end` preset for at most
+3 s of simulated time, no log; the test's timeout turns a hang into a failure.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -26,24 +27,7 @@ from cgsim.tables import to_table
 pytestmark = pytest.mark.timeout(600)
 
 PLANNERS = ("cn", "cg")
-WORLD = """family = "dead_end"
-start = [2.0, 6.0]
-goal = [10.0, 6.0]
-time_limit_s = 3.0
-[map]
-generator = "dead_end"
-seed = 1
-resolution_m = 0.2
-[map.params]
-size_m = 12.0
-u_width_m = 3.0
-u_depth_m = 2.0
-n_clutter = 0
-endpoint_margin_m = 2.0
-jitter_m = 0.0
-"""
-
-
+WORLD_TIME_S = 3.0
 FACTORS = st.sampled_from([0.0, 0.01, 0.1, 0.5, 0.9, 1.1, 2.0, 10.0, 100.0])
 
 
@@ -88,10 +72,9 @@ def test_odd_planner_values_fly_or_fail_cleanly(preset: str, data) -> None:
         folder = Path(name)
         planner = folder / f"{preset}.toml"
         planner.write_text(toml_text(table))
-        world = folder / "small.toml"
-        world.write_text(WORLD)
         try:
             load_planner_config(planner)
         except CgsimError:
             return  # the loader's own fuzz test covers this
+        world = dataclasses.replace(cgsim.load_world("dead_end"), time_limit_s=WORLD_TIME_S)
         clean(lambda: cgsim.fly(world, planner=planner, seed=0, log=None))
