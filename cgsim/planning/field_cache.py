@@ -211,7 +211,8 @@ def _obstacle_fields(
     with it)."""
     if previous is not None and not (previous.occupied & ~occ).any():
         added = np.pad(occ & ~previous.occupied, 1, constant_values=False)
-        cells = distance_with_added(previous.padded_cells, added)
+        # the previous entry is being replaced and nothing else holds its transform
+        cells = distance_with_added(previous.padded_cells, added, in_place=True)
         if cells is not None:
             return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, None)
     cells, nearest = walled_edge_transform(occ)

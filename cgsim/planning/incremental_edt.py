@@ -21,15 +21,19 @@ _MAX_WINDOW_FRACTION = 0.5
 """A window above this share of the grid is transformed whole instead (no cheaper)."""
 
 
-def distance_with_added(prev_dist: np.ndarray, added: np.ndarray) -> np.ndarray | None:
+def distance_with_added(
+    prev_dist: np.ndarray, added: np.ndarray, in_place: bool = False
+) -> np.ndarray | None:
     """``scipy.ndimage.distance_transform_edt(~features)`` for the features behind ``prev_dist``
     (its result, float64 cells) plus the cells ``added``; None where a whole transform is as
-    cheap (the window would cover most of the grid). ``prev_dist`` is not changed."""
-    ys, xs = np.nonzero(added)
+    cheap (the window would cover most of the grid). ``prev_dist`` is changed only with
+    ``in_place`` (and then returned), which saves a copy of the grid."""
+    ys = np.flatnonzero(added.any(axis=1))  # two reductions: cheaper than np.nonzero
     if len(ys) == 0:
-        return prev_dist.copy()
+        return prev_dist if in_place else prev_dist.copy()
+    xs = np.flatnonzero(added.any(axis=0))
     h, w = prev_dist.shape
-    box = (int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1)
+    box = (int(ys[0]), int(ys[-1]) + 1, int(xs[0]), int(xs[-1]) + 1)
     margin = _FIRST_MARGIN_CELLS
     rows, cols = _window(box, margin, h, w)
     outside = _max_outside(prev_dist, rows, cols)
@@ -40,7 +44,7 @@ def distance_with_added(prev_dist: np.ndarray, added: np.ndarray) -> np.ndarray 
     if (rows.stop - rows.start) * (cols.stop - cols.start) > _MAX_WINDOW_FRACTION * h * w:
         return None
     local = ndimage.distance_transform_edt(~added[rows, cols])
-    out = prev_dist.copy()
+    out = prev_dist if in_place else prev_dist.copy()
     np.minimum(out[rows, cols], local, out=out[rows, cols])
     return out
 

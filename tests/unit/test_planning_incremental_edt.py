@@ -41,6 +41,9 @@ def test_update_equals_the_whole_transform() -> None:
                 if updated is not None:
                     used_window += 1
                     assert np.array_equal(updated, whole)  # bit for bit
+                    buffer = prev_dist.copy()
+                    again = distance_with_added(buffer, occ & ~prev_occ, in_place=True)
+                    assert again is buffer and np.array_equal(buffer, whole)
             if whole is not None:
                 previous = (occ, whole)
     assert used_window > 60  # most steps were windowed (measured 75 of 96)
@@ -49,8 +52,8 @@ def test_update_equals_the_whole_transform() -> None:
 def test_cache_fields_equal_fresh_ones_on_a_growing_certain_map(monkeypatch) -> None:
     windowed = []
 
-    def counted(prev, added):
-        out = distance_with_added(prev, added)
+    def counted(prev, added, in_place=False):
+        out = distance_with_added(prev, added, in_place)
         windowed.append(out is not None)
         return out
 
