@@ -189,15 +189,16 @@ class FieldCache:
         key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m),
                tuple(np.asarray(goal_xy, float).tolist()))
         cached = self._inflated
-        if WINDOWED_UPDATES and cached is not None and cached[0] == key:
+        if cached is not None and cached[0] == key:
             if np.array_equal(cached[1].occupied, occupied):
                 return cached[1]
-            grid = _updated_inflated(
-                cached[1], occupied, edge_distance_m, frame, inflation_m, (goal_xy,)
-            )
-            if grid is not None:
-                self._inflated = (key, grid)
-                return grid
+            if WINDOWED_UPDATES:
+                grid = _updated_inflated(
+                    cached[1], occupied, edge_distance_m, frame, inflation_m, (goal_xy,)
+                )
+                if grid is not None:
+                    self._inflated = (key, grid)
+                    return grid
         grid = inflated_grid(occupied, edge_distance_m, frame, inflation_m, (goal_xy,))
         self._inflated = (key, grid)
         return grid
