@@ -55,7 +55,12 @@ def inflated_grid(
     Around each point of ``carve_xy`` a disc (inflation + 1.5 cells) is made valid (never through
     raw obstacles), so a drone or a goal inside inflated space still has a way out / in.
     """
-    valid = valid_cells(occupied, edge_distance_m, frame, inflation_m, carve_xy)
+    return _inflated_from_valid(
+        occupied, valid_cells(occupied, edge_distance_m, frame, inflation_m, carve_xy)
+    )
+
+
+def _inflated_from_valid(occupied: np.ndarray, valid: np.ndarray) -> InflatedGrid:
     clear = ndimage.distance_transform_edt(valid) if (~valid).any() else np.full(valid.shape, 1e6)
     return InflatedGrid(occupied, valid, _cells_view(clear))
 
@@ -75,15 +80,10 @@ def valid_cells(
 
 
 def _updated_inflated(
-    previous: InflatedGrid,
-    occupied: np.ndarray,
-    edge_distance_m: np.ndarray,
-    frame: GridFrame,
-    inflation_m: float,
-    carve_xy: tuple[np.ndarray, ...],
+    previous: InflatedGrid, occupied: np.ndarray, valid: np.ndarray
 ) -> InflatedGrid | None:
-    """:func:`inflated_grid` from ``previous`` when cells only left the valid set (None: not)."""
-    valid = valid_cells(occupied, edge_distance_m, frame, inflation_m, carve_xy)
+    """The inflated grid of ``valid`` from ``previous`` when cells only left the valid set
+    (None: not, or a whole transform is as cheap)."""
     if (valid & ~previous.valid).any() or previous.valid.all():
         return None
     prev_clear = np.frombuffer(previous.clear_cells, dtype=np.float64).reshape(valid.shape)
@@ -157,17 +157,17 @@ class FieldCache:
         # the nearest one's reliability is 1 wherever it is
         all_certain = bool((pm.reliability[occ] == 1.0).all())
         entry = self._obstacles
-        same = entry is not None and entry.occupied.shape == occ.shape
+        if entry is not None and entry.occupied.shape != occ.shape:
+            entry = None  # another map: nothing to reuse
         if (
             entry is not None
-            and same
             and np.array_equal(entry.occupied, occ)
             and (all_certain or entry.nearest is not None)
         ):
             self.hits += 1
         else:
             self.misses += 1
-            previous = entry if same and all_certain and WINDOWED_UPDATES else None
+            previous = entry if all_certain and WINDOWED_UPDATES else None
             entry = _obstacle_fields(occ, pm.resolution_m, previous)
             self._obstacles = entry
         if all_certain:
@@ -189,17 +189,15 @@ class FieldCache:
         key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m),
                tuple(np.asarray(goal_xy, float).tolist()))
         cached = self._inflated
-        if cached is not None and cached[0] == key:
-            if np.array_equal(cached[1].occupied, occupied):
-                return cached[1]
-            if WINDOWED_UPDATES:
-                grid = _updated_inflated(
-                    cached[1], occupied, edge_distance_m, frame, inflation_m, (goal_xy,)
-                )
-                if grid is not None:
-                    self._inflated = (key, grid)
-                    return grid
-        grid = inflated_grid(occupied, edge_distance_m, frame, inflation_m, (goal_xy,))
+        same_key = cached is not None and cached[0] == key
+        if cached is not None and same_key and np.array_equal(cached[1].occupied, occupied):
+            return cached[1]
+        valid = valid_cells(occupied, edge_distance_m, frame, inflation_m, (goal_xy,))
+        grid = None
+        if cached is not None and same_key and WINDOWED_UPDATES:
+            grid = _updated_inflated(cached[1], occupied, valid)
+        if grid is None:
+            grid = _inflated_from_valid(occupied, valid)
         self._inflated = (key, grid)
         return grid
 

@@ -47,7 +47,7 @@ def recover(
     names = [m.name for m in scan.metadata if m.name not in damaged_records]
     run = next((m for m in scan.metadata if m.name == F.META_RUN), None)
     # log times are wall clock from the flight's start (format 3): report simulated seconds
-    t0_ns = F.log_start_ns(None if run is None or _is_damaged(run) else _decoded(run))
+    t0_ns = F.log_start_ns(None if run is None or run.name in damaged_records else _decoded(run))
     times = [m.log_time - t0_ns for m in scan.messages]
     report = {
         "source": str(src),
