@@ -66,7 +66,7 @@ def find_cases(
             break
         s = int(rng.choice(free_cells))
         sy, sx = divmod(s, w)
-        dist = dijkstra(graph, directed=False, indices=s)[free_cells] * resolution_m
+        dist = dijkstra(graph, directed=True, indices=s)[free_cells] * resolution_m
         straight = np.hypot(fx - sx, fy - sy) * resolution_m
         # an 8-connected path is at most 1/cos(22.5 deg) = 1.0824 times the taut one: dividing
         # by it keeps the detour test conservative
@@ -109,7 +109,7 @@ def case_path_m(
         if not (0 <= ix < w and 0 <= iy < h and free[iy, ix]):
             return float("inf")
         ends.append(iy * w + ix)
-    dist = dijkstra(grid_graph(free), directed=False, indices=ends[0])[ends[1]]
+    dist = dijkstra(grid_graph(free), directed=True, indices=ends[0])[ends[1]]
     return float(dist) * resolution_m
 
 

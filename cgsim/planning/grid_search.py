@@ -8,35 +8,65 @@ same valid cells finds every path the grid holds. It runs when RRT* fails and, w
 
 A check only asks whether some path is shorter than one already known, so it is bounded
 (``max_cells``): a path of octile length D stays inside the ellipse with foci start and goal and
-major axis D, so the search runs on that ellipse's bounding box and stops at D. In octile
-length the bound is exact: no path it misses is shorter (``GridPlanner.grid_path`` turns a
-length in metres into cells with the octile stretch and a few spare cells).
+major axis D, so the search runs on that ellipse's bounding box, leaves out the cells whose octile
+distances to start and goal add up to more than D, and stops at D. In octile length the bound is
+exact: no path it misses is shorter (``GridPlanner.grid_path`` turns a length in metres into
+cells with the octile stretch and a few spare cells).
+
+The bound a check is given, RRT*'s path, is often several times the shortest path (on a large
+house plan 906 cells against 214), and Dijkstra's work grows with the square of the bound. So
+the search runs in stages: first bounded at 1.5 times the octile distance, the bound doubled
+until the goal is found or the caller's bound is reached. Each stage is exact, so the path is
+the one a single search at the caller's bound finds (``tests/unit/test_grid_search.py``), at a
+cost set by the path rather than by the bound.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.ndimage import label
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+
+SQRT2 = math.sqrt(2.0)
+FIRST_STAGE_STRETCH = 1.5
+"""The first stage's bound: this times the octile distance from start to goal (plus spare)."""
+FIRST_STAGE_SPARE_CELLS = 8.0
+STAGE_GROWTH = 2.0
+"""Each further stage's bound over the last: the stages' total work stays within 4/3 of the
+last stage's."""
+_STEPS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+"""The 8 neighbours (dy, dx), in the order of the node numbers they lead to."""
+_EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 
 
 def grid_graph(free: np.ndarray) -> csr_matrix:
-    """Sparse 8-connected graph of the free cells of a (H, W) mask; node = iy * W + ix, edge cost
-    in cells (1 or sqrt 2)."""
+    """Sparse 8-connected graph of the free cells of a (H, W) mask, every edge in both
+    directions (search it with ``directed=True``); node = iy * W + ix, edge cost in cells (1 or
+    sqrt 2). Built row by row in node order, so it needs no sorting."""
     h, w = free.shape
-    index = np.arange(h * w).reshape(h, w)
-    rows, cols, costs = [], [], []
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        # cells (y, x) and their neighbours (y + dy, x + dx), both on the map
-        src = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
-        dst = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
-        ok = free[src] & free[dst]
-        rows.append(index[src][ok])
-        cols.append(index[dst][ok])
-        costs.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
-    return coo_matrix(
-        (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    ).tocsr()
+    padded = np.zeros((h + 2, w + 2), dtype=bool)
+    padded[1:-1, 1:-1] = free
+    edge = np.empty((h, w, len(_STEPS)), dtype=bool)
+    for k, (dy, dx) in enumerate(_STEPS):
+        np.logical_and(free, padded[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w], out=edge[:, :, k])
+    indptr = np.zeros(h * w + 1, dtype=np.int32)
+    np.cumsum(edge.sum(axis=2).ravel(), out=indptr[1:])
+    offsets = np.array([dy * w + dx for dy, dx in _STEPS], dtype=np.int32)
+    costs = np.array([SQRT2 if dy and dx else 1.0 for dy, dx in _STEPS])
+    nodes = np.arange(h * w, dtype=np.int32).reshape(h, w, 1)
+    keep = edge.reshape(-1)
+    indices = (nodes + offsets).reshape(-1)[keep]
+    data = np.broadcast_to(costs, edge.shape).reshape(-1)[keep]
+    return csr_matrix((data, indices, indptr), shape=(h * w, h * w))
+
+
+def octile_cells(a_yx: tuple[int, int], b_y, b_x):
+    """Octile distance in cells from cell ``a_yx`` to cells (b_y, b_x) (scalars or arrays)."""
+    dy, dx = np.abs(b_y - a_yx[0]), np.abs(b_x - a_yx[1])
+    return np.maximum(dy, dx) + (SQRT2 - 1.0) * np.minimum(dy, dx)
 
 
 def cell_path(
@@ -52,19 +82,43 @@ def cell_path(
         return None
     if start_yx == goal_yx:
         return np.array([start_yx])
+    if max_cells is None and not _connected(free, start_yx, goal_yx):
+        return None
+    whole_map = (0, free.shape[0], 0, free.shape[1])
+    bound = float(octile_cells(start_yx, *goal_yx)) * FIRST_STAGE_STRETCH
+    bound += FIRST_STAGE_SPARE_CELLS
+    while max_cells is None or bound < max_cells:
+        if max_cells is None and ellipse_box(start_yx, goal_yx, bound, free.shape) == whole_map:
+            break  # the stages reach the map's edge: the last one is the whole map
+        cells = _bounded_path(free, start_yx, goal_yx, bound)
+        if cells is not None:
+            return cells
+        bound *= STAGE_GROWTH
+    return _bounded_path(free, start_yx, goal_yx, max_cells)
+
+
+def _bounded_path(
+    free: np.ndarray, start_yx: tuple[int, int], goal_yx: tuple[int, int], bound: float | None
+) -> np.ndarray | None:
+    """One Dijkstra search: within ``bound`` cells (the cells that could lie on such a path
+    only), or over the whole map (None)."""
     y0, x0 = 0, 0
-    if max_cells is not None:
-        box = ellipse_box(start_yx, goal_yx, max_cells, free.shape)
+    if bound is not None:
+        box = ellipse_box(start_yx, goal_yx, bound, free.shape)
         if box is None:
             return None
         y0, y1, x0, x1 = box
-        free = free[y0:y1, x0:x1]
+        ys, xs = np.ogrid[y0:y1, x0:x1]
+        within = octile_cells(start_yx, ys, xs) + octile_cells(goal_yx, ys, xs) <= bound
+        free = free[y0:y1, x0:x1] & within
     h, w = free.shape
     start = (start_yx[0] - y0) * w + start_yx[1] - x0
     goal = (goal_yx[0] - y0) * w + goal_yx[1] - x0
-    limit = np.inf if max_cells is None else max_cells
+    if not (free.flat[start] and free.flat[goal]):
+        return None
+    limit = np.inf if bound is None else bound
     _, pred = dijkstra(
-        grid_graph(free), directed=False, indices=start, return_predecessors=True, limit=limit
+        grid_graph(free), directed=True, indices=start, return_predecessors=True, limit=limit
     )
     if pred[goal] < 0:
         return None
@@ -73,6 +127,13 @@ def cell_path(
         chain.append(int(pred[chain[-1]]))
     cells = np.stack(np.unravel_index(np.asarray(chain[::-1]), (h, w)), axis=1)
     return cells + np.array([y0, x0])
+
+
+def _connected(free: np.ndarray, a_yx: tuple[int, int], b_yx: tuple[int, int]) -> bool:
+    """Whether two free cells are 8-connected (a labelling costs far less than a search that
+    finds nothing)."""
+    labels, _ = label(free, structure=_EIGHT_CONNECTED)
+    return bool(labels[a_yx] == labels[b_yx])
 
 
 def ellipse_box(

@@ -128,7 +128,7 @@ def fly_approach(
     graph = grid_graph(safe)
     for _ in range(4):  # a start in a small pocket has no goal far enough: try another
         s = int(rng.choice(cand))
-        dist, pred = dijkstra(graph, directed=False, indices=s, return_predecessors=True)
+        dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
         sy, sx = divmod(s, w)
         gy, gx = np.divmod(np.arange(h * w), w)
         straight_m = np.hypot(gy - sy, gx - sx) * cell_m

@@ -1,9 +1,16 @@
 """Grid search: the bounded search a grid check runs finds what the full one finds, or nothing
-when no path could be shorter than the bound."""
+when no path could be shorter than the bound; its stages find what one search finds."""
 
 import numpy as np
+from scipy.sparse.csgraph import dijkstra
 
-from cgsim.planning.grid_search import cell_path, ellipse_box, straight_runs_removed
+from cgsim.planning.grid_search import (
+    _bounded_path,
+    cell_path,
+    ellipse_box,
+    grid_graph,
+    straight_runs_removed,
+)
 from cgsim.planning.rrt import GridPlanner, path_length_m
 from cgsim.types import GridFrame
 
@@ -69,3 +76,65 @@ def test_grid_path_bounded_by_a_shorter_path_finds_nothing():
     assert bounded is not None and np.isclose(path_length_m(bounded), length)
     # the straight line (8 m) is the only thing shorter than 0.9 x ~16 m: no grid path
     assert grid.grid_path(shorter_than_m=0.7 * length) is None
+
+
+def _random_case(seed: int) -> tuple[np.ndarray, tuple[int, int], tuple[int, int], float]:
+    """A random mask of random size and density, two of its free cells and a random bound."""
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(3, 90, 2))
+    free = rng.random((h, w)) > rng.uniform(0.0, 0.5)
+    ys, xs = np.nonzero(free)
+    i, j = rng.integers(0, len(ys), 2)
+    start, goal = (int(ys[i]), int(xs[i])), (int(ys[j]), int(xs[j]))
+    bound = rng.uniform(0.5, 4.0) * float(np.hypot(h, w)) + rng.uniform(0.0, 4.0)
+    return free, start, goal, bound
+
+
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return (a is None and b is None) or (
+        a is not None and b is not None and a.shape == b.shape and bool((a == b).all())
+    )
+
+
+def test_staged_search_finds_the_path_one_search_finds():
+    """The stages (small bounds first) return the very cells a single search at the caller's
+    bound, or over the whole map, returns: flights do not change with them."""
+    for seed in range(200):
+        free, start, goal, bound = _random_case(seed)
+        if not free.any():
+            continue
+        assert _same(cell_path(free, start, goal, bound), _bounded_path(free, start, goal, bound))
+        assert _same(cell_path(free, start, goal), _bounded_path(free, start, goal, None))
+
+
+def test_unbounded_search_of_a_walled_off_goal_finds_nothing():
+    free = np.ones((40, 60), bool)
+    free[:, 30] = False
+    assert cell_path(free, (5, 5), (35, 55)) is None
+    free[20, 30] = True  # a gap: one way through
+    cells = cell_path(free, (5, 5), (35, 55))
+    assert cells is not None and [20, 30] in cells.tolist()
+
+
+def test_grid_graph_holds_each_free_neighbour_both_ways():
+    rng = np.random.default_rng(3)
+    free = rng.random((30, 40)) > 0.3
+    graph = grid_graph(free)
+    assert (graph != graph.T).nnz == 0
+    assert graph.has_sorted_indices
+    dense = graph.toarray()
+    for iy, ix in [(0, 0), (10, 17), (29, 39), (15, 0)]:
+        node = iy * 40 + ix
+        expected = {}
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                y, x = iy + dy, ix + dx
+                if (dy or dx) and 0 <= y < 30 and 0 <= x < 40 and free[iy, ix] and free[y, x]:
+                    expected[y * 40 + x] = np.hypot(dy, dx)
+        got = {int(j): float(dense[node, j]) for j in np.flatnonzero(dense[node])}
+        assert got.keys() == expected.keys()
+        assert np.allclose([got[k] for k in expected], list(expected.values()))
+    # searched as a directed graph it gives the undirected distances
+    start = int(np.flatnonzero(free.ravel())[0])
+    directed = dijkstra(graph, directed=True, indices=start)
+    assert np.array_equal(directed, dijkstra(graph, directed=False, indices=start))

@@ -31,7 +31,7 @@ def wall_map() -> np.ndarray:
 
 def geodesic_m(safe: np.ndarray, yx: tuple[int, int]) -> np.ndarray:
     """(H, W) shortest 8-connected path length from cell ``yx`` over ``safe``, metres."""
-    d = dijkstra(grid_graph(safe), directed=False, indices=yx[0] * safe.shape[1] + yx[1])
+    d = dijkstra(grid_graph(safe), directed=True, indices=yx[0] * safe.shape[1] + yx[1])
     return d.reshape(safe.shape) * CELL_M
 
 
