@@ -41,9 +41,16 @@ def varint(n: int) -> bytes:
     return bytes(out)
 
 
+_SHORT_HEADS = {f: tuple(bytes((f << 3 | 2, n)) for n in range(0x80)) for f in range(1, 16)}
+"""Key and length of a short (< 128 bytes) length-delimited field 1..15, precomputed."""
+
+
 def _ld(field: int, payload: bytes) -> bytes:
     """A length-delimited field (sub-message, string, bytes, packed repeated scalars)."""
-    return bytes((field << 3 | 2,)) + varint(len(payload)) + payload
+    n = len(payload)
+    if n < 0x80 and field < 16:
+        return _SHORT_HEADS[field][n] + payload
+    return bytes((field << 3 | 2,)) + varint(n) + payload
 
 
 @functools.lru_cache(maxsize=256)  # frame and entity ids: a handful of constants
@@ -51,8 +58,17 @@ def _string(field: int, text: str) -> bytes:
     return _ld(field, text.encode()) if text else b""
 
 
+_THREE = struct.Struct("<BdBdBd")
+_FOUR = struct.Struct("<BdBdBdBd")
+
+
 def doubles(*values: float) -> bytes:
     """A message whose fields 1, 2, ... are the doubles ``values`` (Vector3, Quaternion, Color)."""
+    if all(values):  # the common case: no component 0.0 to leave out, one pack, the same bytes
+        if len(values) == 3:
+            return _THREE.pack(0x09, values[0], 0x11, values[1], 0x19, values[2])
+        if len(values) == 4:
+            return _FOUR.pack(0x09, values[0], 0x11, values[1], 0x19, values[2], 0x21, values[3])
     return b"".join(_DOUBLE_KEYS[i] + _F64.pack(v) for i, v in enumerate(values) if v != 0.0)
 
 

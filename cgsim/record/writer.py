@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import os
 import sys
 import time
@@ -155,6 +156,29 @@ def thin_path(path_w: np.ndarray, max_points: int) -> np.ndarray:
     return path_w[np.unique(idx)]
 
 
+def _floats(values) -> list[float]:
+    """Plain floats of an array or a sequence (``tolist`` of a float array costs least)."""
+    if isinstance(values, np.ndarray) and values.dtype == np.float64:
+        return values.ravel().tolist()
+    return np.asarray(values, dtype=float).ravel().tolist()
+
+
+_TELEMETRY_JSON = (
+    '{"vel_w": [%r, %r, %r], "setpoint_vel_w": [%r, %r, %r], "motor_thrust_n": [%r, %r, %r, %r]}'
+)
+"""What ``json.dumps`` writes for the telemetry of a quadrotor (``repr`` is how json writes a
+finite float), in one string format instead of an encoder pass."""
+
+
+def _telemetry_json(vel: list[float], setpoint_vel: list[float], thrust: list[float]) -> bytes:
+    """The telemetry message: velocity, setpoint velocity, rotor thrusts (JSON)."""
+    values = vel + setpoint_vel + thrust
+    if len(vel) == len(setpoint_vel) == 3 and len(thrust) == 4 and all(map(math.isfinite, values)):
+        return (_TELEMETRY_JSON % tuple(values)).encode()
+    telemetry = {"vel_w": vel, "setpoint_vel_w": setpoint_vel, "motor_thrust_n": thrust}
+    return json.dumps(telemetry).encode()
+
+
 class _FlownPath:
     """The flown path, a point kept once the drone moved ``spacing_m`` from the last one."""
 
@@ -163,12 +187,15 @@ class _FlownPath:
         self._buf = np.empty((256, 3))
         self._n = 0
 
-    def add(self, pos_w: np.ndarray) -> None:
-        if self._n and np.sum((pos_w - self._buf[self._n - 1]) ** 2) < self._spacing_sq:
+        self._last = (math.inf, math.inf, math.inf)
+
+    def add(self, x: float, y: float, z: float) -> None:
+        lx, ly, lz = self._last  # plain floats: this runs at the state-log rate
+        if (x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2 < self._spacing_sq:
             return
         if self._n == len(self._buf):
             self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
-        self._buf[self._n] = pos_w
+        self._buf[self._n] = self._last = (x, y, z)
         self._n += 1
 
     @property
@@ -338,26 +365,24 @@ class McapRecorder:
         if self._last_state_ns is not None and t_ns < self._last_state_ns + period_ns - 1000:
             return  # faster than state_period_s (1 us slack for float jitter)
         self._last_state_ns = t_ns
-        pos = np.asarray(pos_w, dtype=float)
-        self._flown.add(pos)
-        qw, qx, qy, qz = np.asarray(quat_wxyz, dtype=float).tolist()
+        x, y, z = _floats(pos_w)
+        self._flown.add(x, y, z)
+        qw, qx, qy, qz = _floats(quat_wxyz)
         stamp = W.timestamp(t_ns)
-        position = W.doubles(*pos.tolist())
+        position = W.doubles(x, y, z)
         rotation = W.doubles(qx, qy, qz, qw)  # Foxglove order: x, y, z, w
         self._pose.log(W.pose_in_frame(stamp, F.WORLD_FRAME, W.pose(position, rotation)), t_ns)
         self._tf.log(
             W.frame_transforms(stamp, F.WORLD_FRAME, F.DRONE_FRAME, position, rotation), t_ns
         )
-        setpoint = W.doubles(*np.asarray(setpoint_pos_w, dtype=float).tolist())
+        setpoint = W.doubles(*_floats(setpoint_pos_w))
         self._setpoint.log(
             W.pose_in_frame(stamp, F.WORLD_FRAME, W.pose(setpoint, _IDENTITY_WIRE)), t_ns
         )
-        telemetry = {
-            "vel_w": np.asarray(vel_w, dtype=float).tolist(),
-            "setpoint_vel_w": np.asarray(setpoint_vel_w, dtype=float).tolist(),
-            "motor_thrust_n": np.asarray(motor_thrust_n, dtype=float).tolist(),
-        }
-        self._telemetry.log(json.dumps(telemetry).encode(), t_ns)
+        self._telemetry.log(
+            _telemetry_json(_floats(vel_w), _floats(setpoint_vel_w), _floats(motor_thrust_n)),
+            t_ns,
+        )
         self._after_write(t_ns, 4)
 
     def log_scan(self, t_s, origin_w, dirs_w, ranges_m, max_range_m) -> None:

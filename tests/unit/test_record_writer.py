@@ -109,3 +109,22 @@ def test_bad_calls_raise(tmp_path):
 def test_recorders_satisfy_protocol():
     for r in (NullRecorder(), TeeRecorder(), McapRecorder("unused.mcap")):
         assert isinstance(r, Recorder)
+
+
+def test_telemetry_is_what_json_writes():
+    """The state log's telemetry, formatted in one string operation, is json.dumps' output;
+    values json cannot write as plain numbers (nan, inf) and other lengths go through json."""
+    import json
+
+    from cgsim.record.writer import _telemetry_json
+
+    rng = np.random.default_rng(5)
+    cases = [
+        (rng.normal(size=3).tolist(), rng.normal(size=3).tolist(), rng.uniform(0, 0.2, 4).tolist()),
+        ([0.0, -0.0, 1e-300], [1e300, 2.5, -3.0], [0.1, 0.2, 0.3, 0.4]),
+        ([float("nan"), 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, float("inf")]),
+        ([1.0, 2.0], [0.0, 0.0, 0.0], [0.1] * 6),
+    ]
+    for vel, setpoint_vel, thrust in cases:
+        expected = {"vel_w": vel, "setpoint_vel_w": setpoint_vel, "motor_thrust_n": thrust}
+        assert _telemetry_json(vel, setpoint_vel, thrust) == json.dumps(expected).encode()
