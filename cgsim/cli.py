@@ -91,8 +91,10 @@ def main(argv: list[str] | None = None) -> int:
         where = f" {exc.filename!r}" if exc.filename else ""
         print(f"cgsim {args.command}: error:{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"cgsim {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        # what was kept (a flight's unfinished log) is said in the notes added on the way up
+        notes = "".join(f"; {note}" for note in getattr(exc, "__notes__", ()))
+        print(f"cgsim {args.command}: interrupted{notes}", file=sys.stderr)
         return 130
 
 

@@ -176,6 +176,13 @@ def fly(request: FlightRequest) -> tuple[EpisodeResult, Path | None]:
     recorder = TeeRecorder(*recorders)
     try:
         result = run_episode(world, guidance, request.episode, recorder, planner_name, meta)
+    except KeyboardInterrupt as exc:
+        if mcap is not None and mcap.part_path.exists():
+            exc.add_note(
+                f"the flight so far is in {mcap.part_path} "
+                f"(`cgsim log recover {mcap.part_path}` makes it a log)"
+            )
+        raise
     finally:
         if mcap is not None:
             mcap.release()  # a no-op after a finished log; after an error the .part stays

@@ -129,3 +129,32 @@ def test_min_clearance_on_a_map_without_obstacles_is_the_distance_to_the_edge(ma
     # the path runs along y = 1 m (cell centre 1.05 m from the south edge); measured 1.05
     assert 0.9 <= s["min_clearance_m"] <= 1.05
     assert s["shortest_path_m"] == pytest.approx(2.0, abs=0.11)
+
+
+def test_an_interrupted_flight_says_where_its_log_is(tmp_path, monkeypatch, capsys):
+    """Ctrl-C mid-flight: exit 130, the unfinished log kept, and the message names it and the
+    command that salvages it."""
+    from cgsim.record import read_log
+    from cgsim.run.recorder import NullRecorder
+
+    class InterruptAfter(NullRecorder):
+        """Raises KeyboardInterrupt at the 100th state, as a Ctrl-C in the loop would."""
+
+        def __init__(self) -> None:
+            self.states = 0
+
+        def log_state(self, *args) -> None:
+            self.states += 1
+            if self.states == 100:
+                raise KeyboardInterrupt
+
+    # --progress adds this recorder to the flight's
+    monkeypatch.setattr("cgsim.record.progress.ProgressRecorder", InterruptAfter)
+    log = tmp_path / "run.mcap"
+    assert cli_main(["fly", "dead_end", "--log", str(log), "--progress"]) == 130
+    part = tmp_path / "run.mcap.part"
+    err = capsys.readouterr().err
+    assert f"the flight so far is in {part}" in err and f"cgsim log recover {part}" in err
+    assert not log.exists() and part.exists()
+    assert cli_main(["log", "recover", str(part)]) == 0
+    assert read_log(log).duration_s > 0.5
