@@ -129,6 +129,12 @@ def test_other_errors(tmp_path: Path) -> None:
     (tmp_path / "x.png").write_bytes(b"not a png at all")
     with pytest.raises(MapFormatError, match="x.png: unreadable image"):
         load_map(tmp_path / "x.png")
+    # a byte spliced into the pixel chunk: PIL raises SyntaxError("broken PNG file ...")
+    save_map(OccupancyMap(np.ones((3, 6), bool), 0.2), tmp_path / "b.png")
+    good = (tmp_path / "b.png").read_bytes()
+    (tmp_path / "b.png").write_bytes(good[:44] + b"8" + good[44:])
+    with pytest.raises(MapFormatError, match="b.png: unreadable image"):
+        load_map(tmp_path / "b.png", resolution_m=0.2)
     with pytest.raises(MapFormatError, match="unknown map extension '.bmpx'"):
         load_map(tmp_path / "x.bmpx")
     with pytest.raises(MapFormatError, match="no such map file"):

@@ -7,6 +7,8 @@ any padding left inside it as occupied.
 
 from __future__ import annotations
 
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +44,16 @@ def read_grey(path: Path) -> np.ndarray:
                 bg = Image.new("RGBA", img.size, (255, 255, 255, 255))
                 img = Image.alpha_composite(bg, img)  # transparent = free (white)
             return np.asarray(img.convert("L"), dtype=np.uint8)
-    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError) as exc:
+    except (
+        UnidentifiedImageError,
+        Image.DecompressionBombError,
+        OSError,
+        ValueError,
+        SyntaxError,  # PIL's word for a broken chunk ("broken PNG file (chunk ...)")
+        EOFError,
+        struct.error,
+        zlib.error,
+    ) as exc:
         # a header claiming more pixels than PIL's bomb limit (e.g. 70000 x 70000) is refused
         raise MapFormatError(f"{path}: unreadable image ({exc})") from None
 
