@@ -221,9 +221,12 @@ def _optimise(
     ox = frame.origin_xy[0] * inv + 0.5
     oy = frame.origin_xy[1] * inv + 0.5
     x_hi, y_hi = max(w - 1.000001, 0.0), max(h - 1.000001, 0.0)
-    flat = np.asarray(distance_m, dtype=float).ravel()
+    # the field as it is (float32 from the cache): only the four corners gathered per sample
+    # are converted to float64, which gives the values a float64 copy of the field would
+    flat = np.asarray(distance_m).ravel()
     dx = 1 if w > 1 else 0
     dy = w if h > 1 else 0
+    corners = np.array([0, dx, dy, dx + dy], dtype=np.intp)[:, None]  # f00, f10, f01, f11
     clearance_m = cfg.clearance_m
 
     def move(ctrl: np.ndarray) -> np.ndarray:
@@ -237,11 +240,7 @@ def _optimise(
         y0 = gy.astype(np.intp)
         fx = gx - x0
         fy = gy - y0
-        i00 = y0 * w + x0
-        f00 = flat[i00]
-        f10 = flat[i00 + dx]
-        f01 = flat[i00 + dy]
-        f11 = flat[i00 + (dx + dy)]
+        f00, f10, f01, f11 = flat[(y0 * w + x0) + corners].astype(np.float64, copy=False)
         sx0 = f10 - f00
         sx1 = f11 - f01
         bottom = f00 + sx0 * fx
