@@ -290,6 +290,21 @@ class ItbrConfig:
     def replan_period_s(self) -> float:
         return 1.0 / self.replan_rate_hz
 
+    @property
+    def obstacle_distance_horizon_m(self) -> float:
+        """The largest obstacle distance the planner tells apart: its clearance targets (also
+        the relaxed ones of a stalled flight) and the RRT* inflations. Beyond it every distance
+        plans the same, so the obstacle distance field may be capped there
+        (``cgsim.planning.field_cache``)."""
+        radius, wd = self.safety.drone_radius_m, self.watchdog
+        return max(
+            self.reward.safe_distance_m,
+            self.bspline.clearance_m,
+            radius + self.rrt.inflation_margin_m,
+            radius + wd.relaxed_clearance_m,
+            radius + wd.relaxed_margin_m,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """All values as plain data (for logs and sweep rows); ``config_from_dict`` inverts it."""
         data = to_table(self)

@@ -12,10 +12,18 @@ context-neutral map), the nearest obstacle is not needed and both transforms are
 window round the new cells (:mod:`cgsim.planning.incremental_edt`, equal to the whole transform
 bit for bit): on large real maps, where a scan adds walls at most replans, the transforms were
 most of a flight's time.
+
+The obstacle distance may be capped (``FieldCache(obstacle_cap_m=...)``): every reader of it
+(reward, B-spline clearance, inflation, the safety check's proof of clearance) only tells
+distances apart below its own largest threshold, so a field capped above all of them gives the
+planner the same numbers. A capped field changes only near new obstacles, so its window stays
+small on open maps, where the nearest obstacle of most cells is far away and the uncapped
+window would cover the map.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +34,7 @@ from cgsim.planning.incremental_edt import distance_with_added
 from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
+_CAP_SPARE_CELLS = 3
 WINDOWED_UPDATES = True
 """Update the transforms in a window when obstacles were only added (False: always whole; the
 results are the same, only slower: for timing the two against each other)."""
@@ -137,7 +146,10 @@ class _ObstacleFields:
 class FieldCache:
     """Per-flight cache of the planning map's distance fields (one entry: the latest map)."""
 
-    def __init__(self) -> None:
+    def __init__(self, obstacle_cap_m: float | None = None) -> None:
+        """``obstacle_cap_m``: the obstacle distance is exact up to this and never more (None:
+        exact everywhere); it must lie above every distance its readers compare it with."""
+        self.obstacle_cap_m = obstacle_cap_m
         self._obstacles: _ObstacleFields | None = None
         self._inflated: tuple[tuple, InflatedGrid] | None = None
         self.hits = 0
@@ -168,7 +180,12 @@ class FieldCache:
         else:
             self.misses += 1
             previous = entry if all_certain and WINDOWED_UPDATES else None
-            entry = _obstacle_fields(occ, pm.resolution_m, previous)
+            cap_cells = None
+            if self.obstacle_cap_m is not None:
+                # in the padded transform's cells (centre distances); the spare cells cover the
+                # half-cell edge offset and the B-spline's bilinear reads one cell further
+                cap_cells = math.ceil(self.obstacle_cap_m / pm.resolution_m) + _CAP_SPARE_CELLS
+            entry = _obstacle_fields(occ, pm.resolution_m, previous, cap_cells)
             self._obstacles = entry
         if all_certain:
             return frame, entry.distance_m, np.ones(occ.shape, np.float32)
@@ -203,11 +220,14 @@ class FieldCache:
 
 
 def _obstacle_fields(
-    occ: np.ndarray, resolution_m: float, previous: _ObstacleFields | None = None
+    occ: np.ndarray,
+    resolution_m: float,
+    previous: _ObstacleFields | None = None,
+    cap_cells: float | None = None,
 ) -> _ObstacleFields:
     """The fields of ``occ``: updated from ``previous`` (without ``nearest``) where obstacles
     were only added to it, else whole (the map edge a wall; ``nearest`` indexes the grid padded
-    with it)."""
+    with it); distances capped at ``cap_cells`` (the update keeps a capped field capped)."""
     if previous is not None and not (previous.occupied & ~occ).any():
         added = np.pad(occ & ~previous.occupied, 1, constant_values=False)
         # the previous entry is being replaced and nothing else holds its transform
@@ -215,4 +235,6 @@ def _obstacle_fields(
         if cells is not None:
             return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, None)
     cells, nearest = walled_edge_transform(occ)
+    if cap_cells is not None:
+        np.minimum(cells, cap_cells, out=cells)
     return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, nearest)

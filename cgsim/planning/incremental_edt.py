@@ -27,7 +27,10 @@ def distance_with_added(
     """``scipy.ndimage.distance_transform_edt(~features)`` for the features behind ``prev_dist``
     (its result, float64 cells) plus the cells ``added``; None where a whole transform is as
     cheap (the window would cover most of the grid). ``prev_dist`` is changed only with
-    ``in_place`` (and then returned), which saves a copy of the grid."""
+    ``in_place`` (and then returned), which saves a copy of the grid.
+
+    A field capped at some C (``min(d, C)`` everywhere) comes back capped the same way: no cell
+    outside the window holds more than the window's margin, so the margin stays within C."""
     ys = np.flatnonzero(added.any(axis=1))  # two reductions: cheaper than np.nonzero
     if len(ys) == 0:
         return prev_dist if in_place else prev_dist.copy()

@@ -136,7 +136,7 @@ class ItbrGuidance:
         """The latest path planned with predicted obstacles free (going to look, or the
         fallback when the belief map has no path)."""
         self._boxes: BoxWorld | None = None
-        self._fields = FieldCache()
+        self._fields = FieldCache(obstacle_cap_m=config.obstacle_distance_horizon_m)
         self.last_beta = config.sampler.beta
         """The inverse temperature of the latest ``sample_and_weight``."""
         wd = config.watchdog

@@ -87,3 +87,70 @@ def test_uncertain_obstacles_still_get_their_nearest_reliability() -> None:
     _, fresh_dist, want = FieldCache().obstacle_fields(pm, 0.5)
     assert np.array_equal(dist, fresh_dist) and np.array_equal(got, want)
     assert got[28, 15] == np.float32(0.2) and got[12, 15] == 1.0
+
+
+def test_a_capped_field_is_the_capped_whole_field_and_its_windows_stay_small(monkeypatch) -> None:
+    """With ``obstacle_cap_m`` the cache's obstacle distance is min(exact, cap) scan after scan
+    (certain and uncertain obstacles alike), and in an open hall its windows stay small where
+    the exact ones span most of the grid."""
+    from cgsim.planning import incremental_edt
+
+    windows: dict[str, list[float]] = {"capped": [], "exact": []}
+    real_window = incremental_edt._window
+
+    def recorded(box, margin, h, w):
+        rows, cols = real_window(box, margin, h, w)
+        last[0] = (rows.stop - rows.start) * (cols.stop - cols.start) / (h * w)
+        return rows, cols
+
+    last = [0.0]  # share of the grid of the window an update settled on (its last)
+
+    monkeypatch.setattr(incremental_edt, "_window", recorded)
+    cap_m = 0.6
+    hall = np.zeros((400, 420), bool)
+    hall[[0, -1], :] = hall[:, [0, -1]] = True
+    hall[200:204, 180:240] = True  # one wall in a hall: most cells far from any obstacle
+    steps = [hall.copy()]
+    for k in range(12):  # a scan's worth of wall near the last, again and again
+        hall[210 + 3 * k : 213 + 3 * k, 190 + 2 * k : 200 + 2 * k] = True
+        steps.append(hall.copy())
+    for maps in (list(growing_maps(11, shape=(300, 320), steps=20)), steps):
+        capped, exact = FieldCache(obstacle_cap_m=cap_m), FieldCache()
+        for occ in maps:
+            pm = PlanningMap(occ.astype(np.float32), np.ones(occ.shape, np.float32), 0.1, (0, 0))
+            last[0] = 0.0
+            _, dist, _ = capped.obstacle_fields(pm, 0.5)
+            windows["capped"].append(last[0])
+            last[0] = 0.0
+            _, want, _ = exact.obstacle_fields(pm, 0.5)
+            windows["exact"].append(last[0])
+            assert dist.max() >= cap_m  # capped above the cap, never below it
+            assert np.array_equal(dist, np.minimum(want, dist.max()))
+    # the hall's windows (the last 12 of each): a few percent of the grid against most of it
+    assert max(windows["capped"][-12:]) < 0.05 and min(windows["exact"][-12:]) > 0.2
+    # uncertain obstacles (whole transforms with the nearest one): capped the same way
+    rel = np.ones(hall.shape, np.float32)
+    rel[hall] = 0.3
+    pm = PlanningMap(hall.astype(np.float32), rel, 0.1, (0.0, 0.0))
+    _, dist, got = FieldCache(obstacle_cap_m=cap_m).obstacle_fields(pm, 0.5)
+    _, want, want_rel = FieldCache().obstacle_fields(pm, 0.5)
+    assert np.array_equal(dist, np.minimum(want, dist.max())) and dist.max() >= cap_m
+    assert np.array_equal(got, want_rel)
+
+
+def test_capping_the_obstacle_field_leaves_a_flight_unchanged(monkeypatch) -> None:
+    """The planner's readers of the obstacle distance all saturate below its horizon: the same
+    seeded flight, capped (as shipped) and exact, is the same flight."""
+    from cgsim.run.flight import FlightRequest, fly
+
+    def summary() -> dict:
+        result, _ = fly(FlightRequest(world="dead_end", planner="cn", seed=2, log_path=""))
+        return {k: v for k, v in result.summary().items() if k not in ("wall_time_s",
+                                                                        "real_time_factor")}
+
+    capped = summary()
+    real_init = FieldCache.__init__
+    monkeypatch.setattr(
+        FieldCache, "__init__", lambda self, obstacle_cap_m=None: real_init(self, None)
+    )
+    assert summary() == capped
