@@ -35,6 +35,11 @@ from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
 _CAP_SPARE_CELLS = 3
+CLEARANCE_CAP_CELLS = 256.0
+"""The inflated grid's clearance is held as min(clearance, this): RRT*'s sphere tracing steps at
+most this far at a time, and the windowed update of the field stays within this of new invalid
+cells. Only a grid whose free space is more than twice this wide sees a different step; every
+preset and every study world but the largest house plan is narrower."""
 WINDOWED_UPDATES = True
 """Update the transforms in a window when obstacles were only added (False: always whole; the
 results are the same, only slower: for timing the two against each other)."""
@@ -47,9 +52,10 @@ class InflatedGrid:
     occupied: np.ndarray  # (H, W) bool raw obstacles
     valid: np.ndarray  # (H, W) bool: farther than the inflation from every obstacle, or carved
     clear_cells: memoryview
-    """Flat (row-major) distance in cells from each cell centre to the nearest invalid one: a
-    view of a float64 array, which indexes to Python floats as fast as a list does, without
-    the list's per-cell objects (``tolist`` cost ~40 % of the distance transform itself)."""
+    """Flat (row-major) distance in cells from each cell centre to the nearest invalid one (at
+    most ``CLEARANCE_CAP_CELLS``): a view of a float64 array, which indexes to Python floats as
+    fast as a list does, without the list's per-cell objects (``tolist`` cost ~40 % of the
+    distance transform itself)."""
 
 
 def inflated_grid(
@@ -70,7 +76,11 @@ def inflated_grid(
 
 
 def _inflated_from_valid(occupied: np.ndarray, valid: np.ndarray) -> InflatedGrid:
-    clear = ndimage.distance_transform_edt(valid) if (~valid).any() else np.full(valid.shape, 1e6)
+    if (~valid).any():
+        clear = ndimage.distance_transform_edt(valid)
+        np.minimum(clear, CLEARANCE_CAP_CELLS, out=clear)
+    else:
+        clear = np.full(valid.shape, CLEARANCE_CAP_CELLS)
     return InflatedGrid(occupied, valid, _cells_view(clear))
 
 

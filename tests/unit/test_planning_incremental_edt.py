@@ -154,3 +154,30 @@ def test_capping_the_obstacle_field_leaves_a_flight_unchanged(monkeypatch) -> No
         FieldCache, "__init__", lambda self, obstacle_cap_m=None: real_init(self, None)
     )
     assert summary() == capped
+
+
+def test_the_clearance_field_is_capped_and_its_update_stays_capped() -> None:
+    """The inflated grid's clearance is min(exact, CLEARANCE_CAP_CELLS), fresh or updated."""
+    cap = field_cache.CLEARANCE_CAP_CELLS
+    n = int(3 * cap)
+    occ = np.zeros((n, n), bool)
+    occ[10, 10:15] = True  # the hall's middle is farther than the cap from anything
+    frame_cells = (n, n)
+    from cgsim.planning.fields import walled_edge_distance_m
+    from cgsim.types import GridFrame
+
+    frame = GridFrame(frame_cells, 0.1, (0.0, 0.0))
+    dist, _ = walled_edge_distance_m(occ, 0.1)
+    grid = inflated_grid(occ, dist, frame, 0.25)
+    clear = np.frombuffer(grid.clear_cells, dtype=np.float64).reshape(occ.shape)
+    exact = ndimage.distance_transform_edt(grid.valid)
+    assert exact.max() > cap and np.array_equal(clear, np.minimum(exact, cap))
+    cache = FieldCache()
+    goal = np.array([1.0, 1.0])
+    cache.inflated(occ, dist, frame, 0.25, goal)
+    occ2 = occ.copy()
+    occ2[n // 3, n // 3 : n // 3 + 5] = True
+    dist2, _ = walled_edge_distance_m(occ2, 0.1)
+    updated = cache.inflated(occ2, dist2, frame, 0.25, goal)
+    fresh = inflated_grid(occ2, dist2, frame, 0.25, (goal,))
+    assert bytes(updated.clear_cells) == bytes(fresh.clear_cells)
