@@ -151,6 +151,8 @@ class _ObstacleFields:
     nearest: np.ndarray | None
     """(H, W) flat index into the edge-padded grid of the nearest obstacle; None when the
     fields were updated without it (every obstacle certain)."""
+    cap_cells: float | None = None
+    """The cap the distances were held under (an update must keep the same one)."""
 
 
 class FieldCache:
@@ -162,12 +164,21 @@ class FieldCache:
         self.obstacle_cap_m = obstacle_cap_m
         self._obstacles: _ObstacleFields | None = None
         self._inflated: tuple[tuple, InflatedGrid] | None = None
+        self._ones: np.ndarray | None = None
         self.hits = 0
         self.misses = 0
 
     def clear(self) -> None:
         self._obstacles = None
         self._inflated = None
+
+    def _certain_reliability(self, shape: tuple[int, int]) -> np.ndarray:
+        """(H, W) ones, read-only: the reliability of every cell's nearest obstacle when all
+        are certain, made once per flight instead of once per replan."""
+        if self._ones is None or self._ones.shape != shape:
+            self._ones = np.ones(shape, np.float32)
+            self._ones.flags.writeable = False
+        return self._ones
 
     def obstacle_fields(
         self, pm: PlanningMap, threshold: float
@@ -198,7 +209,7 @@ class FieldCache:
             entry = _obstacle_fields(occ, pm.resolution_m, previous, cap_cells)
             self._obstacles = entry
         if all_certain:
-            return frame, entry.distance_m, np.ones(occ.shape, np.float32)
+            return frame, entry.distance_m, self._certain_reliability(occ.shape)
         assert entry.nearest is not None  # computed whole when an obstacle is uncertain
         padded_rel = np.pad(pm.reliability, 1, constant_values=1.0)
         rel = padded_rel.ravel()[entry.nearest].astype(np.float32, copy=False)
@@ -238,13 +249,19 @@ def _obstacle_fields(
     """The fields of ``occ``: updated from ``previous`` (without ``nearest``) where obstacles
     were only added to it, else whole (the map edge a wall; ``nearest`` indexes the grid padded
     with it); distances capped at ``cap_cells`` (the update keeps a capped field capped)."""
-    if previous is not None and not (previous.occupied & ~occ).any():
+    if (
+        previous is not None
+        and previous.cap_cells == cap_cells
+        and not (previous.occupied & ~occ).any()
+    ):
         added = np.pad(occ & ~previous.occupied, 1, constant_values=False)
         # the previous entry is being replaced and nothing else holds its transform
         cells = distance_with_added(previous.padded_cells, added, in_place=True)
         if cells is not None:
-            return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, None)
+            distance_m = edge_distance_m(cells, resolution_m)
+            return _ObstacleFields(occ.copy(), distance_m, cells, None, cap_cells)
     cells, nearest = walled_edge_transform(occ)
     if cap_cells is not None:
         np.minimum(cells, cap_cells, out=cells)
-    return _ObstacleFields(occ.copy(), edge_distance_m(cells, resolution_m), cells, nearest)
+    distance_m = edge_distance_m(cells, resolution_m)
+    return _ObstacleFields(occ.copy(), distance_m, cells, nearest, cap_cells)
