@@ -29,8 +29,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cgsim.planning.fields import disk_cells, edge_distance_m, walled_edge_transform
-from cgsim.planning.incremental_edt import distance_with_added
+from cgsim.planning.fields import (
+    disk_cells,
+    edge_distance_m,
+    edge_distance_m_updated,
+    walled_edge_transform,
+)
+from cgsim.planning.incremental_edt import distance_with_added, distance_with_added_in_window
 from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
@@ -256,9 +261,10 @@ def _obstacle_fields(
     ):
         added = np.pad(occ & ~previous.occupied, 1, constant_values=False)
         # the previous entry is being replaced and nothing else holds its transform
-        cells = distance_with_added(previous.padded_cells, added, in_place=True)
-        if cells is not None:
-            distance_m = edge_distance_m(cells, resolution_m)
+        updated = distance_with_added_in_window(previous.padded_cells, added, in_place=True)
+        if updated is not None:
+            cells, window = updated
+            distance_m = edge_distance_m_updated(previous.distance_m, cells, resolution_m, window)
             return _ObstacleFields(occ.copy(), distance_m, cells, None, cap_cells)
     cells, nearest = walled_edge_transform(occ)
     if cap_cells is not None:

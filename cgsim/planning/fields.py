@@ -46,8 +46,30 @@ def walled_edge_transform(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 def edge_distance_m(padded_cells: np.ndarray, resolution_m: float) -> np.ndarray:
     """(H, W) float32 metres to the nearest obstacle cell's edge (half a cell closer than its
     centre) from the padded transform of :func:`walled_edge_transform`."""
-    dist_m = np.maximum(padded_cells[1:-1, 1:-1] * resolution_m - 0.5 * resolution_m, 0.0)
-    return dist_m.astype(np.float32)
+    return _edge_metres(padded_cells[1:-1, 1:-1], resolution_m)
+
+
+def edge_distance_m_updated(
+    previous_m: np.ndarray,
+    padded_cells: np.ndarray,
+    resolution_m: float,
+    padded_window: tuple[slice, slice],
+) -> np.ndarray:
+    """:func:`edge_distance_m` of ``padded_cells`` where only ``padded_window`` (rows, cols of
+    the padded grid) changed since ``previous_m`` was made: a copy of it, the window redone."""
+    rows, cols = (
+        slice(max(0, s.start - 1), max(0, min(n, s.stop - 1)))
+        for s, n in zip(padded_window, previous_m.shape, strict=True)
+    )
+    out = previous_m.copy()
+    out[rows, cols] = _edge_metres(
+        padded_cells[rows.start + 1 : rows.stop + 1, cols.start + 1 : cols.stop + 1], resolution_m
+    )
+    return out
+
+
+def _edge_metres(cells: np.ndarray, resolution_m: float) -> np.ndarray:
+    return np.maximum(cells * resolution_m - 0.5 * resolution_m, 0.0).astype(np.float32)
 
 
 def disk_cells(

@@ -31,9 +31,18 @@ def distance_with_added(
 
     A field capped at some C (``min(d, C)`` everywhere) comes back capped the same way: no cell
     outside the window holds more than the window's margin, so the margin stays within C."""
+    updated = distance_with_added_in_window(prev_dist, added, in_place)
+    return None if updated is None else updated[0]
+
+
+def distance_with_added_in_window(
+    prev_dist: np.ndarray, added: np.ndarray, in_place: bool = False
+) -> tuple[np.ndarray, tuple[slice, slice]] | None:
+    """:func:`distance_with_added` and the window (rows, cols) outside which nothing changed,
+    for callers that derive other fields from the distance (an empty window: nothing added)."""
     ys = np.flatnonzero(added.any(axis=1))  # two reductions: cheaper than np.nonzero
     if len(ys) == 0:
-        return prev_dist if in_place else prev_dist.copy()
+        return (prev_dist if in_place else prev_dist.copy()), (slice(0, 0), slice(0, 0))
     xs = np.flatnonzero(added.any(axis=0))
     h, w = prev_dist.shape
     box = (int(ys[0]), int(ys[-1]) + 1, int(xs[0]), int(xs[-1]) + 1)
@@ -49,7 +58,7 @@ def distance_with_added(
     local = ndimage.distance_transform_edt(~added[rows, cols])
     out = prev_dist if in_place else prev_dist.copy()
     np.minimum(out[rows, cols], local, out=out[rows, cols])
-    return out
+    return out, (rows, cols)
 
 
 def _window(box: tuple[int, int, int, int], margin: int, h: int, w: int) -> tuple[slice, slice]:

@@ -8,7 +8,7 @@ from scipy import ndimage
 
 from cgsim.planning import field_cache
 from cgsim.planning.field_cache import FieldCache, inflated_grid
-from cgsim.planning.incremental_edt import distance_with_added
+from cgsim.planning.incremental_edt import distance_with_added, distance_with_added_in_window
 from cgsim.planning.maps import PlanningMap
 
 
@@ -57,7 +57,13 @@ def test_cache_fields_equal_fresh_ones_on_a_growing_certain_map(monkeypatch) -> 
         windowed.append(out is not None)
         return out
 
+    def counted_in_window(prev, added, in_place=False):
+        out = distance_with_added_in_window(prev, added, in_place)
+        windowed.append(out is not None)
+        return out
+
     monkeypatch.setattr(field_cache, "distance_with_added", counted)
+    monkeypatch.setattr(field_cache, "distance_with_added_in_window", counted_in_window)
     cache = FieldCache()
     goal = np.array([20.0, 9.0])
     for occ in growing_maps(7, shape=(110, 230), steps=30):
@@ -181,3 +187,24 @@ def test_the_clearance_field_is_capped_and_its_update_stays_capped() -> None:
     updated = cache.inflated(occ2, dist2, frame, 0.25, goal)
     fresh = inflated_grid(occ2, dist2, frame, 0.25, (goal,))
     assert bytes(updated.clear_cells) == bytes(fresh.clear_cells)
+
+
+def test_metres_redone_in_the_window_equal_the_whole_conversion() -> None:
+    """``edge_distance_m_updated``: the padded window (edges included) mapped onto the unpadded
+    grid, the same float32 values as converting the whole grid."""
+    from cgsim.planning.fields import edge_distance_m, edge_distance_m_updated
+
+    rng = np.random.default_rng(4)
+    old = rng.uniform(0, 50, (42, 57))
+    previous_m = edge_distance_m(old, 0.05)
+    for rows, cols in [
+        (slice(0, 42), slice(0, 57)),
+        (slice(0, 5), slice(50, 57)),
+        (slice(10, 20), slice(0, 1)),
+        (slice(41, 42), slice(3, 9)),
+        (slice(7, 7), slice(2, 30)),
+    ]:
+        new = old.copy()
+        new[rows, cols] = rng.uniform(0, 50, new[rows, cols].shape)
+        got = edge_distance_m_updated(previous_m, new, 0.05, (rows, cols))
+        assert got.dtype == np.float32 and np.array_equal(got, edge_distance_m(new, 0.05))
