@@ -54,7 +54,10 @@ def map_accuracy(
     truth: np.ndarray, predicted: np.ndarray, observed: np.ndarray
 ) -> tuple[float, float]:
     """(accuracy over unobserved cells, accuracy over the whole map) of a bool predicted map."""
+    # counts, not masked means: the same numbers (exact integer sums over the same count), and
+    # no gather of the unobserved cells on every scan of a large map
     correct = truth == predicted
-    unobserved = ~observed
-    acc_unobs = float(correct[unobserved].mean()) if unobserved.any() else 1.0
-    return acc_unobs, float(correct.mean())
+    n_unobserved = observed.size - np.count_nonzero(observed)
+    right_unobserved = np.count_nonzero(correct & ~observed)
+    acc_unobs = right_unobserved / n_unobserved if n_unobserved else 1.0
+    return float(acc_unobs), float(np.count_nonzero(correct) / correct.size)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cgsim.planning.sampler import effective_sample_size
-from cgsim.run.metrics import navigation_efficiency, shortest_path_length_m, spl
+from cgsim.run.metrics import map_accuracy, navigation_efficiency, shortest_path_length_m, spl
 from cgsim.world.grid import OccupancyMap
 
 
@@ -64,3 +64,19 @@ def test_shortest_path_goes_round_a_wall_with_clearance() -> None:
     blocked = occ.copy()
     blocked[:, 49:51] = True
     assert math.isinf(shortest_path_length_m(_map(blocked), start, goal))
+
+
+def test_map_accuracy_is_the_share_of_right_cells_unobserved_and_overall() -> None:
+    truth = np.array([[1, 0, 0], [1, 1, 0]], bool)
+    predicted = np.array([[1, 1, 0], [0, 1, 0]], bool)
+    observed = np.array([[1, 1, 0], [0, 0, 0]], bool)
+    # unobserved: (0,2) right, (1,0) wrong, (1,1) right, (1,2) right -> 3/4; overall 4/6
+    assert map_accuracy(truth, predicted, observed) == (0.75, 4 / 6)
+    assert map_accuracy(truth, predicted, np.ones_like(observed)) == (1.0, 4 / 6)
+    rng = np.random.default_rng(0)
+    for _ in range(50):  # the masked means it replaced, to the last bit
+        shape = tuple(int(v) for v in rng.integers(1, 60, 2))
+        t, p, o = (rng.random(shape) < rng.random() for _ in range(3))
+        correct = t == p
+        want = float(correct[~o].mean()) if (~o).any() else 1.0, float(correct.mean())
+        assert map_accuracy(t, p, o) == want
