@@ -30,7 +30,8 @@ import numpy as np
 from scipy import ndimage
 
 from cgsim.planning.fields import (
-    disk_cells,
+    disk_in_window,
+    disk_window,
     edge_distance_m,
     edge_distance_m_updated,
     walled_edge_transform,
@@ -99,7 +100,10 @@ def valid_cells(
     """The cells a drone centre may occupy (see :func:`inflated_grid`)."""
     valid = (edge_distance_m >= inflation_m) & ~occupied
     for xy in carve_xy:
-        valid |= carve_disc(frame, occupied, inflation_m, xy)
+        disc = _disc_window(frame, occupied, inflation_m, xy)
+        if disc is not None:
+            rows, cols, cells = disc
+            valid[rows, cols] |= cells
     return valid
 
 
@@ -115,15 +119,20 @@ def _updated_inflated(
     return None if clear is None else InflatedGrid(occupied, valid, _cells_view(clear))
 
 
-def carve_disc(
+def _disc_window(
     frame: GridFrame, occupied: np.ndarray, inflation_m: float, xy: np.ndarray
-) -> np.ndarray:
-    """(H, W) bool disc of non-obstacle cells around ``xy`` (empty when ``xy`` is off the grid)."""
+) -> tuple[slice, slice, np.ndarray] | None:
+    """The carved disc round ``xy`` (inflation + 1.5 cells, never through raw obstacles) in
+    its bounding window: (rows, cols, its cells there); None when ``xy`` is off the grid. The
+    carving works on this window, not on whole-grid masks."""
     ix, iy, inside = frame.cells(np.asarray(xy, float))
     if not inside:
-        return np.zeros(frame.shape, bool)
+        return None
     radius_cells = inflation_m / frame.resolution_m + 1.5
-    return disk_cells(frame.shape, (int(ix), int(iy)), radius_cells) & ~occupied
+    centre = (int(ix), int(iy))
+    rows, cols = disk_window(frame.shape, centre, radius_cells)
+    disc = disk_in_window(centre, radius_cells, (rows, cols))
+    return rows, cols, disc & ~occupied[rows, cols]
 
 
 def with_start_carved(
@@ -134,12 +143,18 @@ def with_start_carved(
     Cells the disc adds get clearance 1 cell, and the other cells keep their (smaller than true)
     clearance: validity stays exact and every step of the sphere tracing stays conservative.
     """
-    added = carve_disc(frame, base.occupied, inflation_m, start_xy) & ~base.valid
+    disc = _disc_window(frame, base.occupied, inflation_m, start_xy)
+    if disc is None:
+        return base
+    rows, cols, cells = disc
+    added = cells & ~base.valid[rows, cols]
     if not added.any():
         return base
-    clear = np.array(base.clear_cells, dtype=np.float64)
-    clear[np.flatnonzero(added)] = 1.0
-    return InflatedGrid(base.occupied, base.valid | added, _cells_view(clear))
+    clear = np.array(base.clear_cells, dtype=np.float64).reshape(frame.shape)
+    clear[rows, cols][added] = 1.0
+    valid = base.valid.copy()
+    valid[rows, cols] |= added
+    return InflatedGrid(base.occupied, valid, _cells_view(clear))
 
 
 def _cells_view(clear: np.ndarray) -> memoryview:

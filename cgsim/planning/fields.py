@@ -72,16 +72,21 @@ def _edge_metres(cells: np.ndarray, resolution_m: float) -> np.ndarray:
     return np.maximum(cells * resolution_m - 0.5 * resolution_m, 0.0).astype(np.float32)
 
 
-def disk_cells(
-    shape: tuple[int, int], center_cell: tuple[int, int], radius_cells: float
+def disk_in_window(
+    center_cell: tuple[int, int], radius_cells: float, window: tuple[slice, slice]
 ) -> np.ndarray:
-    """(H, W) bool disk of cells within ``radius_cells`` of ``center_cell`` (ix, iy)."""
+    """The part of that disk inside ``window`` (rows, cols): a bool array of the window's
+    shape."""
+    ix, iy = center_cell
+    gy, gx = np.mgrid[window]
+    return (gx - ix) ** 2 + (gy - iy) ** 2 <= radius_cells**2
+
+
+def disk_window(
+    shape: tuple[int, int], center_cell: tuple[int, int], radius_cells: float
+) -> tuple[slice, slice]:
+    """(rows, cols) of the grid that hold every cell of that disk."""
     h, w = shape
     ix, iy = center_cell
     r = int(np.ceil(radius_cells))
-    ys = slice(max(0, iy - r), min(h, iy + r + 1))
-    xs = slice(max(0, ix - r), min(w, ix + r + 1))
-    out = np.zeros(shape, dtype=bool)
-    gy, gx = np.mgrid[ys, xs]
-    out[ys, xs] = (gx - ix) ** 2 + (gy - iy) ** 2 <= radius_cells**2
-    return out
+    return slice(max(0, iy - r), min(h, iy + r + 1)), slice(max(0, ix - r), min(w, ix + r + 1))

@@ -70,6 +70,14 @@ def test_start_carving_keeps_validity_exact_and_clearance_conservative() -> None
         c_fast, c_exact = np.asarray(fast.clear_cells), np.asarray(exact.clear_cells)
         assert np.all((c_fast > 0) == (c_exact > 0))
         assert np.all(c_fast <= c_exact + 1e-12)  # never a longer step than the exact field
+        # the carving is the whole-grid rule, done in the disc's window: the disc's non-obstacle
+        # cells that were not valid become valid with clearance 1 cell, nothing else changes
+        gy, gx = np.mgrid[0 : occ.shape[0], 0 : occ.shape[1]]
+        radius = 0.25 / RES + 1.5
+        added = ((gx - ix) ** 2 + (gy - iy) ** 2 <= radius**2) & ~occ & ~base.valid
+        np.testing.assert_array_equal(fast.valid, base.valid | added)
+        want = np.where(added.ravel(), 1.0, np.asarray(base.clear_cells))
+        assert bytes(fast.clear_cells) == want.tobytes()
 
 
 def test_surely_clear_never_claims_a_sweep_that_fcl_finds_colliding() -> None:
