@@ -90,7 +90,8 @@ class ContextMap:
 
     def as_occupancy(self, unknown_as: bool = False) -> np.ndarray:
         """Boolean occupancy (H, W) with unknown cells read as ``unknown_as``."""
-        return np.where(self.known, self.occupied, unknown_as)
+        occupied = self.state == OCCUPIED  # an occupied cell is a known one: no mask needed
+        return occupied | (self.state == UNKNOWN) if unknown_as else occupied
 
     # --- updates ---------------------------------------------------------------------------
     def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

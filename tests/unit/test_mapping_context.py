@@ -138,3 +138,14 @@ def test_noisy_hits_on_a_wall_at_all_incidences_mark_the_wall_row():
     assert np.all(rows >= 9)  # within one cell of the wall
     assert np.mean(rows == 10) >= 0.95  # measured 1.0 (a plain floor() of the end point: 0.49)
     assert not np.any(ctx.free[10:])
+
+
+def test_occupancy_reads_unknown_cells_as_asked():
+    """``as_occupancy`` is np.where(known, occupied, unknown_as), whatever the cell states."""
+    ctx = ContextMap((4, 5), 0.1)
+    rng = np.random.default_rng(1)
+    ctx.state = rng.choice(np.array([UNKNOWN, FREE, OCCUPIED, 3], dtype=np.int8), size=(4, 5))
+    for unknown_as in (False, True):
+        want = np.where(ctx.known, ctx.occupied, unknown_as)
+        got = ctx.as_occupancy(unknown_as=unknown_as)
+        assert got.dtype == bool and np.array_equal(got, want)
