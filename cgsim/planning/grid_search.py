@@ -63,7 +63,9 @@ def grid_graph(free: np.ndarray) -> csr_matrix:
     return csr_matrix((data, indices, indptr), shape=(h * w, h * w))
 
 
-def octile_cells(a_yx: tuple[int, int], b_y, b_x):
+def octile_cells(
+    a_yx: tuple[int, int], b_y: int | np.ndarray, b_x: int | np.ndarray
+) -> float | np.ndarray:
     """Octile distance in cells from cell ``a_yx`` to cells (b_y, b_x) (scalars or arrays)."""
     dy, dx = np.abs(b_y - a_yx[0]), np.abs(b_x - a_yx[1])
     return np.maximum(dy, dx) + (SQRT2 - 1.0) * np.minimum(dy, dx)
