@@ -130,67 +130,69 @@ def doubles_field(field: int, value: float) -> bytes:
 
 
 # --- numpy-packed repeated sub-messages ------------------------------------------------------
-def _record_dtype(n: int) -> np.dtype:
-    """A packed record: a field's key and length, then ``n`` keyed doubles (fields 1..n)."""
-    names = ["key", "len"]
-    formats = ["u1", "u1"]
-    for i in range(n):
-        names += [f"k{i}", f"v{i}"]
-        formats += ["u1", "<f8"]
-    return np.dtype({"names": names, "formats": formats})  # unaligned: 2 + 9 n bytes
+_POINT_BYTES = 29  # a Point3 record: key, length, then 3 x (key, double)
+_COLOUR_BYTES = 38  # a Color record: key, length, then 4 x (key, double)
+_KEY_STEP = 9  # from one keyed double to the next inside a record
 
 
-def _template(field: int, n: int) -> np.ndarray:
-    """One record with the keys filled in and zero values."""
-    rec = np.zeros((), dtype=_record_dtype(n))
-    rec["key"], rec["len"] = field << 3 | 2, 9 * n
-    for i in range(n):
-        rec[f"k{i}"] = (i + 1) << 3 | 1
-    return rec
+def _keyed_doubles(field: int, n: int) -> bytes:
+    """A record of ``n`` doubles (fields 1..n, all present) as field ``field``, values 0.0."""
+    body = b"".join(_DOUBLE_KEYS[i] + bytes(8) for i in range(n))
+    return bytes((field << 3 | 2, len(body))) + body
 
 
-_POINT = _template(5, 3)  # LinePrimitive.points (field 5): Point3
-_COLOUR = _template(6, 4)  # LinePrimitive.color (field 6): Color
-_VALUE_NAMES = {n: tuple(f"v{i}" for i in range(n)) for n in (3, 4)}
+@functools.lru_cache(maxsize=64)  # a handful of shapes: the plans' horizon, the path lengths
+def _strip_row(n_points: int, thickness_m: float, colour: bytes | None) -> tuple[bytes, int, int]:
+    """One LINE_STRIP element of ``SceneEntity.lines`` (field 11) with every double 0.0:
+    (its bytes, the offset of the first point's x, the offset of the colour's r or -1).
+
+    ``colour``: the encoded ``Color`` field when it is the same for every line; None leaves a
+    record of four explicit doubles to fill in."""
+    thickness = doubles_field(3, thickness_m)  # type LINE_STRIP = 0 is the default: omitted
+    points = _keyed_doubles(5, 3) * n_points  # LinePrimitive.points (field 5)
+    colour_field = _keyed_doubles(6, 4) if colour is None else colour  # LinePrimitive.color
+    payload = thickness + points + colour_field
+    head = b"\x5a" + varint(len(payload))
+    first_x = len(head) + len(thickness) + 3  # past the record's key and length, and x's key
+    colour_r = -1 if colour is not None else len(head) + len(thickness) + len(points) + 3
+    return head + payload, first_x, colour_r
 
 
-def _records(values: np.ndarray, template: np.ndarray) -> np.ndarray:
-    """(..., n) doubles -> (...) packed sub-message records like ``template``."""
-    rec = np.empty(values.shape[:-1], dtype=template.dtype)
-    rec[...] = template
-    for i, name in enumerate(_VALUE_NAMES[values.shape[-1]]):
-        rec[name] = values[..., i]
-    return rec
+def _strips(
+    paths_w: np.ndarray, thickness_m: float, colours_rgba: np.ndarray | None, colour: bytes | None
+) -> bytes:
+    """L LINE_STRIPs of H points each: the template row repeated, then the doubles written
+    through strided views into it (one copy for all the points, one for the colours).
+
+    ``colours_rgba`` (L, 4) when each line has its own colour; else ``colour``, one encoded
+    ``Color`` field for all."""
+    n_lines, n_points = paths_w.shape[:2]
+    row, first_x, colour_r = _strip_row(n_points, thickness_m, colour)
+    buf = bytearray(row * n_lines)
+    strides = (len(row), _POINT_BYTES, _KEY_STEP)
+    np.ndarray((n_lines, n_points, 3), "<f8", buf, first_x, strides)[...] = paths_w
+    if colours_rgba is not None:
+        np.ndarray((n_lines, 4), "<f8", buf, colour_r, (len(row), _KEY_STEP))[...] = colours_rgba
+    return bytes(buf)
 
 
 def line_strip(path_w: np.ndarray, thickness_m: float, rgba: tuple[float, ...]) -> bytes:
     """One LINE_STRIP as an element of ``SceneEntity.lines`` (field 11); ``path_w`` (N, 3) m."""
-    points = _records(np.asarray(path_w, dtype=float).reshape(-1, 3), _POINT).tobytes()
-    payload = doubles_field(3, thickness_m) + points + _ld(6, doubles(*rgba))
-    return _ld(11, payload)
+    path = np.asarray(path_w, dtype=float).reshape(1, -1, 3)
+    return _strips(path, thickness_m, None, _ld(6, doubles(*rgba)))
 
 
 def line_strips(paths_w: np.ndarray, thickness_m: float, colours_rgba: np.ndarray) -> bytes:
     """The repeated ``SceneEntity.lines`` field (11): one LINE_STRIP per path.
 
-    ``paths_w`` (L, H, 3) m, ``colours_rgba`` (L, 4) in [0, 1]. Every line has the same length,
-    so the L records are one (L, bytes) array.
+    ``paths_w`` (L, H, 3) m, ``colours_rgba`` (L, 4) in [0, 1]. Every line has the same length
+    and its Point3 and Color records carry every component (see the module docstring).
     """
     paths = np.asarray(paths_w, dtype=float)
-    n_lines = paths.shape[0]
-    if n_lines == 0:
+    if paths.shape[0] == 0:
         return b""
-    points = _records(paths, _POINT).view(np.uint8).reshape(n_lines, -1)
-    colours = np.asarray(colours_rgba, dtype=float).reshape(n_lines, 4)
-    colour = _records(colours, _COLOUR).view(np.uint8).reshape(n_lines, -1)
-    thickness = doubles_field(3, thickness_m)  # type LINE_STRIP = 0 is the default: omitted
-    payload_len = len(thickness) + points.shape[1] + colour.shape[1]
-    head = np.frombuffer(b"\x5a" + varint(payload_len) + thickness, dtype=np.uint8)
-    rows = np.empty((n_lines, len(head) + payload_len - len(thickness)), dtype=np.uint8)
-    rows[:, : len(head)] = head
-    rows[:, len(head) : len(head) + points.shape[1]] = points
-    rows[:, len(head) + points.shape[1] :] = colour
-    return rows.tobytes()
+    colours = np.asarray(colours_rgba, dtype=float).reshape(paths.shape[0], 4)
+    return _strips(paths, thickness_m, colours, None)
 
 
 def key_value(field: int, key: str, value: str) -> bytes:

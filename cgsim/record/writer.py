@@ -128,12 +128,15 @@ def _quantised(pts: np.ndarray, quantum_m: float) -> np.ndarray:
     return np.rint(np.asarray(pts, dtype=float) * (1.0 / quantum_m)) * quantum_m
 
 
-def _weight_colours(weights: np.ndarray) -> np.ndarray:
-    """(L, 4) RGBA: low weight faint blue, high weight opaque red (relative to the largest)."""
+def _weight_colours(weights: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """(len(keep), 4) RGBA of the samples ``keep``: low weight faint blue, high weight opaque red
+    (relative to the largest of all ``weights``)."""
     w = np.asarray(weights, dtype=float)
     top = float(w.max()) if w.size and np.isfinite(w).all() and w.max() > 0 else 1.0
-    s = np.clip(w / top, 0.0, 1.0)
-    return np.column_stack([s, np.full_like(s, 0.2), 1.0 - s, 0.15 + 0.85 * s])
+    s = np.clip(w[keep] / top, 0.0, 1.0)
+    rgba = np.empty((len(s), 4))
+    rgba[:, 0], rgba[:, 1], rgba[:, 2], rgba[:, 3] = s, 0.2, 1.0 - s, 0.15 + 0.85 * s
+    return rgba
 
 
 def heaviest(weights: np.ndarray, k: int) -> np.ndarray:
@@ -526,7 +529,7 @@ class McapRecorder:
         if len(keep) < len(samples):
             sample_meta += W.key_value(6, F.PLAN_SAMPLE_INDICES_KEY, json.dumps(keep.tolist()))
         sample_lines = W.line_strips(
-            _quantised(samples[keep], q_samples), 0.01, _weight_colours(weights)[keep]
+            _quantised(samples[keep], q_samples), 0.01, _weight_colours(weights, keep)
         )
         entities = [
             entity(F.ENTITY_MEAN, one_line(mean, 0.04, _MEAN_RGBA)),
@@ -543,7 +546,9 @@ class McapRecorder:
 
     def log_metrics(self, t_s: float, metrics: dict[str, float]) -> None:
         t_ns = self._time(t_s)
-        values = F.to_jsonable({str(k): float(v) for k, v in metrics.items()})
+        values = {str(k): float(v) for k, v in metrics.items()}
+        if not all(map(math.isfinite, values.values())):
+            values = F.to_jsonable(values)  # strict JSON: a non-finite value is null
         self._metrics.log(json.dumps(values).encode(), t_ns)
         self._after_write(t_ns, 1)
 

@@ -288,10 +288,9 @@ class _Episode:
         outcome = Outcome.TIMEOUT
         for step in range(n_steps + 1):
             t = step * dt
-            if step % scan_every == 0:
-                self._scan(t)
-            if step % plan_every == 0:
-                self._replan(t)
+            scan_tick, plan_tick = step % scan_every == 0, step % plan_every == 0
+            if scan_tick or plan_tick:
+                self._sense_and_plan(t, scan_tick, plan_tick)
             if step % grid_every == 0:
                 ctx = self.context
                 self.recorder.log_grid(t, "context", ctx.state, ctx.resolution_m, ctx.origin_xy)
@@ -318,8 +317,16 @@ class _Episode:
         self.path_length_m = path_length
         return outcome
 
-    def _scan(self, t: float) -> None:
-        """Sense, grow the context, score the flight so far and log both."""
+    def _sense_and_plan(self, t: float, scan_tick: bool, plan_tick: bool) -> None:
+        """Scan and/or replan at ``t``; the metrics of both go into one log message."""
+        metrics = self._scan(t) if scan_tick else {}
+        if plan_tick:
+            metrics.update(self._replan(t))
+        if metrics:
+            self.recorder.log_metrics(t, metrics)
+
+    def _scan(self, t: float) -> dict[str, float]:
+        """Sense, grow the context, score the flight so far; log the scan, return the scores."""
         scan = self.sensor.scan(self.sim.data, self.rng)
         beams = scan.to_beams2d()
         ctx = self.context
@@ -337,10 +344,11 @@ class _Episode:
         self.series.add(t, **metrics)
         self.recorder.log_scan(t, scan.origin_w, scan.dirs_w, scan.ranges_m,
                                self.sensor_cfg.max_range_m)
-        self.recorder.log_metrics(t, metrics)
+        return metrics
 
-    def _replan(self, t: float) -> None:
-        """Update the guidance on everything observed; log its plan and any new prediction."""
+    def _replan(self, t: float) -> dict[str, float]:
+        """Update the guidance on everything observed; log its plan and any new prediction;
+        return the plan's metrics (its ESS, when it has one)."""
         assert self.observation is not None  # step 0 scans before it replans
         out = self.guidance.update(t, self.state, self.observation)
         self.n_replans += 1
@@ -348,9 +356,10 @@ class _Episode:
         for message in out.warnings:
             self.n_guidance_warnings += 1
             self.recorder.log_text(t, "warning", message)
+        metrics: dict[str, float] = {}
         if out.ess is not None:
             self.series.add_replan(t, out.ess)
-            self.recorder.log_metrics(t, {"ess": out.ess})
+            metrics["ess"] = out.ess
         plan = out.plan
         if plan is not None:
             self.recorder.log_plan(t, plan.mean_path_w, plan.samples_w, plan.weights,
@@ -359,6 +368,7 @@ class _Episode:
             ctx = self.context
             self.recorder.log_grid(t, "predicted", out.predicted_occupancy, ctx.resolution_m,
                                    ctx.origin_xy)
+        return metrics
 
     def _track(self) -> None:
         """Keep the flown path and the clearance at the state-log rate."""

@@ -56,8 +56,9 @@ def test_cg_flight_logs_predictions_and_map_accuracy():
     summary = result.summary()
     assert summary["m_acc_unobserved"] == round(s.m_acc_unobserved[-1], 4)
     assert summary["m_acc_map"] == round(s.m_acc_map[-1], 4)
-    scans = [m for m in rec.metrics if "n_eff" in m]  # the replans log {"ess": ...} apart
-    assert {"m_acc_unobserved", "m_acc_map", "n_eff"} <= set(scans[-1])
+    # one metrics message per tick: the scan's scores, with the replan's ESS on a replan tick
+    assert len(rec.metrics) == len(s.t_s)
+    assert {"m_acc_unobserved", "m_acc_map", "n_eff"} <= set(rec.metrics[-1])
     assert [m["ess"] for m in rec.metrics if "ess" in m] == s.ess
 
     provider = guidance.provider

@@ -151,3 +151,35 @@ def test_heaviest_keeps_the_largest_weights_in_order():
     np.testing.assert_array_equal(heaviest(w, 4), [0, 1, 3, 4])  # nan counts as lightest
     np.testing.assert_array_equal(heaviest(w, 0), np.arange(5))
     np.testing.assert_array_equal(heaviest(w, 9), np.arange(5))
+
+
+@pytest.mark.parametrize("n_points", [0, 1, 5, 600])  # 600 points: a 3-byte length varint
+@pytest.mark.parametrize("thickness", [0.0, 0.03])
+def test_line_strips_of_any_length_equal_the_sdk(rng, n_points, thickness):
+    """The template rows (lengths and keys written once per shape) hold for every shape; a
+    single line's colour leaves out its 0.0 components as the SDK does."""
+    path = rng.uniform(0.1, 9.0, (n_points, 3))
+    paths = rng.uniform(0.1, 9.0, (3, n_points, 3))
+    colours = rng.uniform(0.1, 0.9, (3, 4))
+
+    def line(points, rgba):
+        return fm.LinePrimitive(
+            type=fm.LinePrimitiveLineType.LineStrip,
+            thickness=thickness,
+            points=[fm.Point3(x=x, y=y, z=z) for x, y, z in points],
+            color=fm.Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]),
+        )
+
+    def update(lines):
+        entity = fm.SceneEntity(timestamp=_stamp(), frame_id="world", id="x", lines=lines)
+        return fm.SceneUpdate(entities=[entity]).encode()
+
+    stamp = W.timestamp(T_NS)
+    single = W.line_strip(path, thickness, (0.0, 0.5, 0.0, 1.0))
+    assert W.scene_entity(stamp, "world", "x", single, b"") == update(
+        [line(path, (0.0, 0.5, 0.0, 1.0))]
+    )
+    many = W.line_strips(paths, thickness, colours)
+    assert W.scene_entity(stamp, "world", "x", many, b"") == update(
+        [line(p, c) for p, c in zip(paths, colours, strict=True)]
+    )
