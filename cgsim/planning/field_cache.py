@@ -115,7 +115,9 @@ def _updated_inflated(
     if (valid & ~previous.valid).any() or previous.valid.all():
         return None
     prev_clear = np.frombuffer(previous.clear_cells, dtype=np.float64).reshape(valid.shape)
-    clear = distance_with_added(prev_clear, previous.valid & ~valid)
+    # in place: ``previous`` is the cache's entry being replaced, and the path searches that
+    # read it lived for one replan (a carved start works on a copy)
+    clear = distance_with_added(prev_clear, previous.valid & ~valid, in_place=True)
     return None if clear is None else InflatedGrid(occupied, valid, _cells_view(clear))
 
 

@@ -10,7 +10,7 @@ the minimal reward and stay passable). A provider that predicts unknown cells is
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -34,16 +34,27 @@ class PlanningMap:
     source: str = ""
     """The provider that built it (for logs and messages)."""
 
+    _occupied_given: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    _reliable_given: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    _occupied_at: dict[float, np.ndarray] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
     def __post_init__(self) -> None:
-        occ = np.asarray(self.occupancy, dtype=np.float32)
-        rel = np.asarray(self.reliability, dtype=np.float32)
+        occ, rel = np.asarray(self.occupancy), np.asarray(self.reliability)
         if occ.ndim != 2 or rel.shape != occ.shape:
             raise ConfigError(
                 f"planning map {self.source!r}: occupancy {occ.shape} and reliability {rel.shape} "
                 "must be equal 2D shapes"
             )
-        self.occupancy = np.clip(occ, 0.0, 1.0)
-        self.reliability = np.clip(rel, 0.0, 1.0)
+        # bool layers (the context-neutral and oracle maps) are 0 / 1 already: kept as given for
+        # the thresholds below, converted without a clip (on large maps every whole-grid pass
+        # of a replan counts)
+        self._occupied_given = occ if occ.dtype == bool else None
+        self._reliable_given = rel if rel.dtype == bool else None
+        self.occupancy = _unit_interval(occ)
+        self.reliability = _unit_interval(rel)
+        self._occupied_at = {}
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -54,13 +65,31 @@ class PlanningMap:
         return GridFrame(self.shape, self.resolution_m, self.origin_xy)
 
     def occupied(self, threshold: float = 0.5) -> np.ndarray:
-        """(H, W) bool obstacles for path planning."""
-        return self.occupancy >= threshold
+        """(H, W) bool obstacles for path planning: read-only, made once per threshold (the
+        field cache and the path search both ask at every replan)."""
+        cached = self._occupied_at.get(threshold)
+        if cached is None:
+            if self._occupied_given is not None and 0.0 < threshold <= 1.0:
+                cached = self._occupied_given.view()  # a 0 / 1 layer at any such threshold
+            else:
+                cached = self.occupancy >= threshold
+            cached.flags.writeable = False
+            self._occupied_at[threshold] = cached
+        return cached
 
     def certain(self, occupied: np.ndarray) -> np.ndarray:
         """The certain ones of the obstacles ``occupied`` (reliability >= 0.5: observed, or a
         reference's truth); predicted obstacles, always below 0.5, are left out."""
+        if self._reliable_given is not None:
+            return occupied & self._reliable_given
         return occupied & (self.reliability >= 0.5)
+
+
+def _unit_interval(layer: np.ndarray) -> np.ndarray:
+    """A planning layer as float32 in [0, 1] (a new array: the caller's stays as it is)."""
+    if layer.dtype == bool:
+        return layer.astype(np.float32)
+    return np.clip(np.asarray(layer, dtype=np.float32), 0.0, 1.0)
 
 
 @runtime_checkable

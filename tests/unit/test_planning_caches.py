@@ -134,3 +134,32 @@ def test_map_edge_counts_as_a_certain_obstacle() -> None:
     assert ev.distance_m[0, 40] == pytest.approx(0.5 * RES)  # cell centre to the south edge
     assert ev.distance_m[30, 40] == pytest.approx(30 * RES - 0.5 * RES, abs=1e-6)
     assert ev.obstacle_reliability[0, 40] == 1.0
+
+
+@pytest.mark.parametrize("threshold", [0.5, 0.3, 1.0])
+def test_planning_map_of_bool_layers_equals_the_float_one(threshold: float) -> None:
+    """Bool layers (the context-neutral and oracle maps) skip the clip and answer the
+    thresholds from the layer as given: the same cells as the float32 map of the same values."""
+    occ = _occupied(7)
+    known = occ | (np.random.default_rng(7).random(FRAME.shape) < 0.4)
+    fast = PlanningMap(occ, known, RES, (0.0, 0.0), "bool")
+    plain = PlanningMap(occ.astype(np.float32), known.astype(np.float32), RES, (0.0, 0.0), "f32")
+    for m in (fast, plain):
+        assert m.occupancy.dtype == m.reliability.dtype == np.float32
+    np.testing.assert_array_equal(fast.occupancy, plain.occupancy)
+    np.testing.assert_array_equal(fast.reliability, plain.reliability)
+    occupied = fast.occupied(threshold)
+    np.testing.assert_array_equal(occupied, plain.occupied(threshold))
+    assert fast.occupied(threshold) is occupied  # made once per threshold
+    with pytest.raises(ValueError, match="read-only"):
+        occupied[0, 0] = True  # shared by the replan's readers: nobody may change it
+    np.testing.assert_array_equal(fast.certain(occupied), plain.certain(occupied))
+    np.testing.assert_array_equal(fast.occupied(0.0), plain.occupied(0.0))  # every cell
+
+
+def test_planning_map_clips_float_layers_into_a_new_array() -> None:
+    occ = np.full(FRAME.shape, 1.5, np.float32)
+    rel = np.full(FRAME.shape, -0.5, np.float32)
+    m = PlanningMap(occ, rel, RES, (0.0, 0.0), "f32")
+    assert m.occupancy.max() == 1.0 and m.reliability.min() == 0.0
+    assert occ.max() == 1.5 and rel.min() == -0.5  # the caller's arrays as they were
