@@ -12,6 +12,7 @@ batch; the samples are the thresholded clean-map predictions of the last step.
 from __future__ import annotations
 
 import hashlib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -307,7 +308,10 @@ def read_checkpoint(path: str | Path, device: torch.device, check_sidecar: bool 
                 f"`cgsim predictor checksum {path} --write`)"
             )
     try:
-        blob = torch.load(path, map_location=device, weights_only=True)
+        with warnings.catch_warnings():
+            # a damaged protocol byte: torch warns and reads on; the checks below judge the file
+            warnings.filterwarnings("ignore", message="Detected pickle protocol", module="torch")
+            blob = torch.load(path, map_location=device, weights_only=True)
     except Exception as exc:  # torch raises many types for a truncated/garbled file
         raise CheckpointError(
             f"{path}: corrupt predictor checkpoint ({_first_line(exc)}); {TRAIN_HINT}"

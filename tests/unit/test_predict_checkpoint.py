@@ -64,3 +64,28 @@ def test_truncated_and_foreign_checkpoints(tmp_path):
     torch.save(blob, tmp_path / "mismatch.pt")
     with pytest.raises(CheckpointError, match="does not match"):
         load_checkpoint(tmp_path / "mismatch.pt", torch.device("cpu"))
+
+
+def test_a_damaged_pickle_protocol_byte_loads_quietly(tmp_path):
+    """torch warns about an unusual pickle protocol and reads on; the weights' checksum decides
+    (here the weights are intact), and the user sees no library warning."""
+    import io
+    import warnings
+    import zipfile
+
+    cfg = PredictorConfig(model=ModelConfig(base_channels=8))
+    save_checkpoint(tmp_path / "ok.pt", DenoiserUNet(cfg.model), cfg, {})
+    buf = io.BytesIO()
+    with zipfile.ZipFile(tmp_path / "ok.pt") as src, zipfile.ZipFile(buf, "w") as out:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename.endswith("data.pkl"):
+                data = data[:1] + bytes([10]) + data[2:]  # protocol 2 -> 10
+            out.writestr(info, data)
+    (tmp_path / "odd.pt").write_bytes(buf.getvalue())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        net, _ = load_checkpoint(tmp_path / "odd.pt", torch.device("cpu"))
+    ok, _ = load_checkpoint(tmp_path / "ok.pt", torch.device("cpu"))
+    a, b = net.state_dict(), ok.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
