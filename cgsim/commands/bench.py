@@ -20,6 +20,7 @@ TARGETS = {
     "sweep": "cgsim.benchmarks.sweep",
     "cg": "cgsim.benchmarks.cg",
     "suite": "cgsim.benchmarks.suite",
+    "large": "cgsim.benchmarks.large",
 }
 
 
