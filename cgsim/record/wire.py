@@ -131,7 +131,6 @@ def doubles_field(field: int, value: float) -> bytes:
 
 # --- numpy-packed repeated sub-messages ------------------------------------------------------
 _POINT_BYTES = 29  # a Point3 record: key, length, then 3 x (key, double)
-_COLOUR_BYTES = 38  # a Color record: key, length, then 4 x (key, double)
 _KEY_STEP = 9  # from one keyed double to the next inside a record
 
 
