@@ -40,6 +40,9 @@ class Belief(Protocol):
 
     predicted: np.ndarray  # (H, W) bool
     """Cells some prediction covered while they were unobserved."""
+    version: int
+    """Goes up whenever ``obstacles`` or ``agreement`` may have changed (a reader may keep what
+    it derived from them until then)."""
 
     def update(self, prediction: Prediction, known: np.ndarray) -> None:
         """Fold one window's prediction in; ``known`` (H, W) marks the cells observed now."""
@@ -71,8 +74,10 @@ class SampleBelief:
         self.committed = np.zeros(shape, bool)
         """(H, W) the committed sample's occupancy on predicted cells."""
         self._agreement = np.zeros(shape, np.float32)
+        self.version = 0
 
     def update(self, prediction: Prediction, known: np.ndarray) -> None:
+        self.version += 1
         region = prediction.region
         samples = prediction.samples  # (K, h, w)
         unknown = ~known[region]
@@ -118,8 +123,10 @@ class FusedBelief:
         """The samples' obstacle vote, blended like the probability."""
         self._scored = np.zeros(shape, bool)
         """Predicted cells whose observation the calibration has counted."""
+        self.version = 0
 
     def update(self, prediction: Prediction, known: np.ndarray) -> None:
+        self.version += 1
         region = prediction.region
         unknown = ~known[region]
         seen_before = self.predicted[region]
@@ -139,6 +146,7 @@ class FusedBelief:
         if new.any():
             self.calibration.record(self._prob[new], occupied[new])
             self._scored |= new
+            self.version += 1  # the calibrated probabilities move
 
     def occupancy(self) -> np.ndarray:
         return np.where(self.predicted, self._belief_prob(), 0.0).astype(np.float32)

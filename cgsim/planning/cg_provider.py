@@ -24,16 +24,19 @@ Planning never imports MuJoCo; torch loads only with the diffusion predictor.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+from scipy import ndimage
 
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.cg_belief import Belief, FusedBelief, OnlineCalibration, SampleBelief
+from cgsim.planning.incremental_edt import distance_with_added_in_window
 from cgsim.planning.maps import PlanningMap
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
@@ -140,6 +143,8 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = -np.inf
         self._context: ContextMap | None = None
         self._within_reach: np.ndarray | bool = True
+        self._reach = ReachField(self.config.predicted_reach_m)
+        self._layers: tuple[Belief, int, np.ndarray, np.ndarray] | None = None
 
     def reset(self, world: World) -> None:
         if isinstance(self.predictor, ReferencePredictor):
@@ -152,6 +157,8 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = -np.inf
         self._context = None
         self._within_reach = True
+        self._reach = ReachField(self.config.predicted_reach_m)
+        self._layers = None
 
     # --- PlanningMapProvider ------------------------------------------------------------------
     def planning_map(self, observation: Observation, world: World) -> PlanningMap:
@@ -162,12 +169,23 @@ class ContextGenerativeProvider:
         belief = self.belief
         assert belief is not None
         belief.observe(ctx.known, ctx.occupied)
+        obstacles, soft = self._belief_layers(belief)
         known = ctx.known
         predicted = belief.predicted & ~known & self._within_reach
-        occupancy = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
-        soft = self.config.reliability_max * belief.agreement()
+        occupancy = (ctx.occupied | (predicted & obstacles)).astype(np.float32)
         reliability = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
         return PlanningMap(occupancy, reliability, ctx.resolution_m, ctx.origin_xy, self.name)
+
+    def _belief_layers(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
+        """The belief's obstacles and the soft reliability of its cells, made again only when
+        the belief changed (a prediction, or the calibration learning): a flight replans ~5x
+        per prediction, and each is several passes over the whole map."""
+        cached = self._layers
+        if cached is None or cached[0] is not belief or cached[1] != belief.version:
+            soft = self.config.reliability_max * belief.agreement()
+            cached = (belief, belief.version, belief.obstacles(), soft)
+            self._layers = cached
+        return cached[2], cached[3]
 
     # --- PredictingProvider (for metrics and logs) ---------------------------------------------
     def predicted_occupancy(self) -> np.ndarray | None:
@@ -221,7 +239,7 @@ class ContextGenerativeProvider:
             p = self.predictor.predict(ctx, region, self.config.k, self._rng)
             compute_s += time.perf_counter() - tick
             belief.update(p, known)
-        self._within_reach = _within_reach(ctx, self.config.predicted_reach_m)
+        self._within_reach = self._reach.mask(ctx)
         prob = np.where(known, ctx.occupied, belief.occupancy()).astype(np.float32)
         self.last_prediction = CgPrediction(
             index=self.n_predictions,
@@ -237,11 +255,37 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = ctx.explored_area_m2
 
 
-def _within_reach(ctx: ContextMap, reach_m: float) -> np.ndarray | bool:
-    """Cells within ``reach_m`` of an observed cell (True everywhere when ``reach_m`` is 0)."""
-    if reach_m <= 0:
-        return True
-    return ctx.distance_to_observed_m() <= reach_m
+class ReachField:
+    """The cells within ``reach_m`` of an observed cell, kept as the context grows.
+
+    The test is ``distance * resolution <= reach_m`` on the distance transform of the unobserved
+    cells (:meth:`ContextMap.distance_to_observed_m`). Observed cells only ever grow, so the
+    transform is updated in a window round the newly observed ones
+    (:mod:`cgsim.planning.incremental_edt`), and it is held capped a little above the reach (every
+    cell beyond the cap fails the test either way): the same cells pass as with a whole transform
+    of the context, at a fraction of its cost on a large map."""
+
+    def __init__(self, reach_m: float):
+        self.reach_m = float(reach_m)
+        self._cells: np.ndarray | None = None
+        self._known: np.ndarray | None = None
+
+    def mask(self, ctx: ContextMap) -> np.ndarray | bool:
+        """(H, W) bool, or True everywhere when ``reach_m`` is 0."""
+        if self.reach_m <= 0:
+            return True
+        known = ctx.known
+        cap = math.ceil(self.reach_m / ctx.resolution_m) + 2  # cap * resolution > reach_m
+        cells = None
+        previous, held = self._known, self._cells
+        if previous is not None and held is not None and previous.shape == known.shape:
+            if not (previous & ~known).any():  # observed cells only grew: a windowed update
+                updated = distance_with_added_in_window(held, known & ~previous, in_place=True)
+                cells = None if updated is None else updated[0]
+        if cells is None:  # the first mask of a flight, or a window as large as the map
+            cells = np.minimum(ndimage.distance_transform_edt(~known), cap)
+        self._cells, self._known = cells, known.copy()
+        return cells * ctx.resolution_m <= self.reach_m
 
 
 def prediction_windows(

@@ -25,8 +25,7 @@ from cgsim.predict import windows
 from cgsim.predict.base import Prediction, Region, check_k, finalize, resolve_region
 from cgsim.predict.config import ModelConfig, PredictorConfig, SamplerConfig, from_dict
 from cgsim.predict.model import DenoiserUNet, alpha_bar
-from cgsim.world.grid import OccupancyMap
-from cgsim.world.ops import resample
+from cgsim.world.ops import resampled_cells, resampled_shape
 
 CHECKPOINT = PREDICTOR_DIR / "predictor.pt"
 TRAIN_HINT = "train one with `cgsim predictor train` (see docs/predictor.md)"
@@ -162,14 +161,20 @@ class DiffusionPredictor:
             prob, samples = self._predict_grid(context.state, region, k, gen)
         return finalize(context, region, prob, samples)
 
+    def _tile_starts(self, region: Region, shape: tuple[int, int]) -> list[tuple[int, int]]:
+        """(y, x) starts of the tiles that cover ``region`` of a grid of ``shape``."""
+        tile, stride = self.model_cfg.tile, self.sampler_cfg.stride
+        rows, cols = region
+        ys = windows.window_starts(rows.start, rows.stop, shape[0], tile, stride)
+        xs = windows.window_starts(cols.start, cols.stop, shape[1], tile, stride)
+        return [(y, x) for y in ys for x in xs]
+
     def _predict_grid(
         self, state: np.ndarray, region: Region, k: int, gen: torch.Generator
     ) -> tuple[np.ndarray, np.ndarray]:
-        tile, stride = self.model_cfg.tile, self.sampler_cfg.stride
+        tile = self.model_cfg.tile
         rows, cols = region
-        ys = windows.window_starts(rows.start, rows.stop, state.shape[0], tile, stride)
-        xs = windows.window_starts(cols.start, cols.stop, state.shape[1], tile, stride)
-        starts = [(y, x) for y in ys for x in xs]
+        starts = self._tile_starts(region, state.shape)
         tiles = windows.cut(state, tile, starts, fill=-1)
         prob_t, soft_t = sample_tiles(self.net, tiles, k, self.sampler_cfg, gen, self.device)
         prob = windows.blend(prob_t, starts, state.shape, tile)[rows, cols]
@@ -181,12 +186,8 @@ class DiffusionPredictor:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Predict at the training scale, then map back (nearest cell) to the context's grid."""
         native, cell = context.resolution_m, self.sampler_cfg.cell_m
-        # the one resample rule of the world package (any overlap): a coarse cell is known when
-        # any of its fine cells is observed, occupied when any is
-        known = resample(OccupancyMap(context.known, native), cell).occupied
-        occ = resample(OccupancyMap(context.occupied, native), cell).occupied
-        state = np.where(known, occ.astype(np.int8), np.int8(-1))
-        h, w = state.shape
+        ratio = cell / native  # fine cells per coarse cell, as ``resample`` takes it
+        h, w = resampled_shape(context.shape, ratio)
         rows, cols = region
         # the context's cells of the region, as coarse cells (nearest: a fine cell's centre)
         iy = np.minimum((np.arange(rows.start, rows.stop) + 0.5) * native / cell, h - 1).astype(int)
@@ -194,6 +195,18 @@ class DiffusionPredictor:
         # only the windows over the region: the whole map was 9 windows instead of 1 on a
         # 30 m world, 90 % of a cg flight's time
         coarse = (slice(int(iy[0]), int(iy[-1]) + 1), slice(int(ix[0]), int(ix[-1]) + 1))
+        # the one resample rule of the world package (any overlap): a coarse cell is known when
+        # any of its fine cells is observed, occupied when any is; only the coarse cells under
+        # those windows are made (on a large map the whole grid's were most of the cost)
+        tile = self.model_cfg.tile
+        starts = self._tile_starts(coarse, (h, w))
+        y0, x0 = min(y for y, _ in starts), min(x for _, x in starts)
+        y1, x1 = max(y for y, _ in starts) + tile, max(x for _, x in starts) + tile
+        box = (slice(y0, min(h, y1)), slice(x0, min(w, x1)))
+        known = resampled_cells(context.known, ratio, *box)
+        occ = resampled_cells(context.occupied, ratio, *box)
+        state = np.full((h, w), -1, dtype=np.int8)  # cells no window reads stay unknown
+        state[box] = np.where(known, occ.astype(np.int8), np.int8(-1))
         prob_c, samp_c = self._predict_grid(state, coarse, k, gen)
         iy, ix = iy - iy[0], ix - ix[0]
         return prob_c[np.ix_(iy, ix)], samp_c[:, iy[:, None], ix[None, :]]

@@ -28,27 +28,50 @@ def resample(map: OccupancyMap, resolution_m: float) -> OccupancyMap:  # noqa: A
     overlaps is. The covered extent is rounded to whole new cells; the origin is kept."""
     if not resolution_m > 0:
         raise ConfigError(f"map {map.name!r}: resample resolution must be > 0, got {resolution_m}")
-    h, w = map.shape
     ratio = resolution_m / map.resolution_m  # old cells per new cell
-    nw, nh = max(1, round(w / ratio)), max(1, round(h / ratio))
-    integral = np.zeros((h + 1, w + 1), dtype=np.int64)
-    integral[1:, 1:] = map.occupied.cumsum(0).cumsum(1)
+    return OccupancyMap(resampled_cells(map.occupied, ratio), resolution_m, map.origin_xy, map.name)
 
-    def ranges(n_new: int, n_old: int) -> tuple[np.ndarray, np.ndarray]:
-        j = np.arange(n_new)
+
+def resampled_shape(shape: tuple[int, int], ratio: float) -> tuple[int, int]:
+    """The (rows, cols) of :func:`resample` with ``ratio`` old cells per new cell."""
+    h, w = shape
+    return max(1, round(h / ratio)), max(1, round(w / ratio))
+
+
+def resampled_cells(
+    occupied: np.ndarray, ratio: float, rows: slice | None = None, cols: slice | None = None
+) -> np.ndarray:
+    """:func:`resample`'s cells (``ratio`` old cells per new cell), or only the new cells
+    ``rows`` x ``cols`` of them: read from the old cells under that window alone, with the
+    same result there as the whole map's."""
+    h, w = occupied.shape
+    nh, nw = resampled_shape((h, w), ratio)
+    rows = slice(0, nh) if rows is None else slice(*rows.indices(nh))
+    cols = slice(0, nw) if cols is None else slice(*cols.indices(nw))
+
+    def ranges(new: range, n_old: int) -> tuple[np.ndarray, np.ndarray]:
+        j = np.arange(new.start, new.stop)
         lo = np.clip(np.floor(j * ratio + 1e-9).astype(np.int64), 0, n_old - 1)
         hi = np.clip(np.ceil((j + 1) * ratio - 1e-9).astype(np.int64), lo + 1, n_old)
         return lo, hi
 
-    x0, x1 = ranges(nw, w)
-    y0, y1 = ranges(nh, h)
+    x0, x1 = ranges(range(cols.start, cols.stop), w)
+    y0, y1 = ranges(range(rows.start, rows.stop), h)
+    if len(x0) == 0 or len(y0) == 0:
+        return np.zeros((len(y0), len(x0)), dtype=bool)
+    # an integral image of the old cells under the window (its counts are exact integers)
+    oy, ox = int(y0.min()), int(x0.min())
+    block = occupied[oy : int(y1.max()), ox : int(x1.max())]
+    integral = np.zeros((block.shape[0] + 1, block.shape[1] + 1), dtype=np.int64)
+    integral[1:, 1:] = block.cumsum(0).cumsum(1)
+    x0, x1, y0, y1 = x0 - ox, x1 - ox, y0 - oy, y1 - oy
     count = (
         integral[y1[:, None], x1[None, :]]
         - integral[y0[:, None], x1[None, :]]
         - integral[y1[:, None], x0[None, :]]
         + integral[y0[:, None], x0[None, :]]
     )
-    return OccupancyMap(count > 0, resolution_m, map.origin_xy, name=map.name)
+    return count > 0
 
 
 def inflate(map: OccupancyMap, clearance_m: float) -> np.ndarray:  # noqa: A002

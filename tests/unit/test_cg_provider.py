@@ -25,6 +25,7 @@ from cgsim.planning.cg_belief import FusedBelief, SampleBelief
 from cgsim.planning.cg_provider import (
     CgProviderConfig,
     ContextGenerativeProvider,
+    ReachField,
     make_cg_provider,
     prediction_windows,
 )
@@ -164,6 +165,45 @@ def test_predicted_reach_keeps_only_predictions_near_observed_cells(world):
     assert not (maps[1.0][far] > 0).any()
     assert np.array_equal(maps[1.0][near], maps[0.0][near])
     assert np.array_equal(maps[1.0][~unknown], maps[0.0][~unknown])
+
+
+@pytest.mark.parametrize("reach_m", [0.3, 1.0, 2.5])
+def test_reach_field_equals_the_whole_transform_as_the_context_grows(world, reach_m):
+    """The windowed, capped reach mask passes the same cells as the test on a whole distance
+    transform of the context, scan after scan; a context that lost cells (a new flight) starts
+    again from a whole transform."""
+    field = ReachField(reach_m)
+    ctx = ContextMap.like(world.map)
+    y = world.start_xy[1]
+    for x in (2.0, 2.4, 3.5, 5.0, 5.1, 7.5, 9.0):
+        _scan(world, ctx, (x, y + 0.3 * np.sin(x)))
+        expected = ctx.distance_to_observed_m() <= reach_m
+        np.testing.assert_array_equal(field.mask(ctx), expected)
+    fresh = ContextMap.like(world.map)
+    _scan(world, fresh, (4.0, y))
+    np.testing.assert_array_equal(field.mask(fresh), fresh.distance_to_observed_m() <= reach_m)
+    assert ReachField(0.0).mask(fresh) is True
+
+
+def test_belief_layers_are_remade_when_the_belief_changes(world):
+    """The provider keeps the belief's obstacles and soft reliability between predictions and
+    makes them again after each one (or a calibration step): the same planning map as the
+    belief's own arrays give."""
+    provider = make_cg_provider(predictor="truth", calibrate=True, repredict_period_s=0.3)
+    provider.reset(world)
+    y = world.start_xy[1]
+    ctx = ContextMap.like(world.map)
+    for i, x in enumerate((3.0, 3.5, 4.0, 6.0, 6.5)):
+        pm = provider.planning_map(Observation(ctx, _scan(world, ctx, (x, y)), t_s=0.2 * i), world)
+        belief = provider.belief
+        known = ctx.known
+        predicted = belief.predicted & ~known & provider._within_reach
+        soft = provider.config.reliability_max * belief.agreement()
+        expected_occ = (ctx.occupied | (predicted & belief.obstacles())).astype(np.float32)
+        expected_rel = np.where(known, 1.0, np.where(predicted, soft, 0.0)).astype(np.float32)
+        np.testing.assert_array_equal(pm.occupancy, expected_occ)
+        np.testing.assert_array_equal(pm.reliability, expected_rel)
+    assert provider.n_predictions >= 2 and belief.version > provider.n_predictions
 
 
 def test_calibration_counts_predicted_cells_as_the_drone_observes_them(world):

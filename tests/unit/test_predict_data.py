@@ -15,7 +15,7 @@ from cgsim.predict.masks import random_walk_context
 from cgsim.predict.sources import SourceMap, load_real_map, real_map_files
 from cgsim.world.generators import generate
 from cgsim.world.grid import OccupancyMap
-from cgsim.world.ops import resample
+from cgsim.world.ops import resample, resampled_cells, resampled_shape
 
 
 def test_real_maps_are_read_by_the_world_loaders(tmp_path):
@@ -47,6 +47,38 @@ def test_resample_keeps_thin_walls_and_sizes():
     assert small[:, 5].all() and small.sum() == 10
     big = resample(OccupancyMap(occ, 0.4), 0.2).occupied
     assert big.shape == (80, 80) and big[:, 40:42].all() and big.sum() == 160
+
+
+def _reference_resample(occ: np.ndarray, ratio: float) -> np.ndarray:
+    """The whole-map rule written plainly: a new cell is occupied if any old cell it overlaps is."""
+    h, w = occ.shape
+    nh, nw = resampled_shape((h, w), ratio)
+    out = np.zeros((nh, nw), bool)
+    for i in range(nh):
+        y0 = min(max(int(np.floor(i * ratio + 1e-9)), 0), h - 1)
+        y1 = min(max(int(np.ceil((i + 1) * ratio - 1e-9)), y0 + 1), h)
+        for j in range(nw):
+            x0 = min(max(int(np.floor(j * ratio + 1e-9)), 0), w - 1)
+            x1 = min(max(int(np.ceil((j + 1) * ratio - 1e-9)), x0 + 1), w)
+            out[i, j] = occ[y0:y1, x0:x1].any()
+    return out
+
+
+@pytest.mark.parametrize("ratio", [2.0, 4.0, 1.5, 0.7, 3.3])
+def test_resampled_window_equals_the_whole_map_there(ratio):
+    """A window of new cells is read from the old cells under it alone, and equals the whole
+    map's resample there; the whole map follows the plain rule."""
+    rng = np.random.default_rng(int(ratio * 10))
+    occ = rng.random((83, 61)) < 0.05
+    whole = resampled_cells(occ, ratio)
+    np.testing.assert_array_equal(whole, _reference_resample(occ, ratio))
+    nh, nw = whole.shape
+    for _ in range(20):
+        r0, c0 = rng.integers(0, nh), rng.integers(0, nw)
+        rows = slice(int(r0), int(rng.integers(r0 + 1, nh + 1)))
+        cols = slice(int(c0), int(rng.integers(c0 + 1, nw + 1)))
+        np.testing.assert_array_equal(resampled_cells(occ, ratio, rows, cols), whole[rows, cols])
+    assert resampled_cells(occ, ratio, slice(3, 3), slice(0, 5)).shape == (0, 5)
 
 
 def test_walk_context_agrees_with_truth():
