@@ -223,11 +223,7 @@ class FieldCache:
         else:
             self.misses += 1
             previous = entry if all_certain and WINDOWED_UPDATES else None
-            cap_cells = None
-            if self.obstacle_cap_m is not None:
-                # in the padded transform's cells (centre distances); the spare cells cover the
-                # half-cell edge offset and the B-spline's bilinear reads one cell further
-                cap_cells = math.ceil(self.obstacle_cap_m / pm.resolution_m) + _CAP_SPARE_CELLS
+            cap_cells = self._cap_cells(pm.resolution_m)
             entry = _obstacle_fields(occ, pm.resolution_m, previous, cap_cells)
             self._obstacles = entry
         if all_certain:
@@ -260,6 +256,62 @@ class FieldCache:
             grid = _inflated_from_valid(occupied, valid)
         self._inflated = (key, grid)
         return grid
+
+
+    def certain_inflated(
+        self,
+        certain: np.ndarray,
+        frame: GridFrame,
+        inflation_m: float,
+        carve_xy: tuple[np.ndarray, ...],
+    ) -> InflatedGrid:
+        """What ``GridPlanner(certain, frame, inflation_m, *carve_xy)`` builds for itself (the
+        map edge a wall, the points ``carve_xy`` carved), bit for bit, from fields this cache
+        keeps up to date: for a grid whose obstacles are all certain, searched at every replan
+        (the belief map with its predicted walls free). Use a cache of its own for it.
+
+        The edge distance is held capped (above every inflation: the same valid cells) and
+        updated in a window as walls are added; the clearance is updated in a window when cells
+        only left the valid set (the carved discs usually lie in free space), else made whole.
+        """
+        distance_m = self._certain_distance_m(certain, frame.resolution_m)
+        valid = valid_cells(certain, distance_m, frame, inflation_m, carve_xy)
+        key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m))
+        cached = self._inflated
+        grid = None
+        if cached is not None and cached[0] == key:
+            if np.array_equal(cached[1].valid, valid):  # the same cells: the same clearance
+                grid = InflatedGrid(certain, valid, cached[1].clear_cells)
+            elif WINDOWED_UPDATES:
+                grid = _updated_inflated(cached[1], certain, valid)
+        if grid is None:
+            grid = _inflated_from_valid(certain, valid)
+        self._inflated = (key, grid)
+        return grid
+
+    def _certain_distance_m(self, occ: np.ndarray, resolution_m: float) -> np.ndarray:
+        """The edge distance of obstacles that are all certain (capped like the obstacle
+        field's), from the last one when only walls were added."""
+        entry = self._obstacles
+        if entry is not None and entry.occupied.shape != occ.shape:
+            entry = None
+        if entry is not None and np.array_equal(entry.occupied, occ):
+            self.hits += 1
+            return entry.distance_m
+        self.misses += 1
+        entry = _obstacle_fields(
+            occ, resolution_m, entry if WINDOWED_UPDATES else None, self._cap_cells(resolution_m)
+        )
+        self._obstacles = entry
+        return entry.distance_m
+
+    def _cap_cells(self, resolution_m: float) -> float | None:
+        """The obstacle field's cap in the padded transform's cells (centre distances); the
+        spare cells cover the half-cell edge offset and the B-spline's bilinear reads one cell
+        further."""
+        if self.obstacle_cap_m is None:
+            return None
+        return math.ceil(self.obstacle_cap_m / resolution_m) + _CAP_SPARE_CELLS
 
 
 def _obstacle_fields(

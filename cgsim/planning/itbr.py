@@ -48,7 +48,7 @@ from cgsim.planning.sampler import (
 )
 from cgsim.planning.trajectory import PlanTrajectory
 from cgsim.planning.watchdog import Firing, ProgressWatchdog
-from cgsim.types import Beams2D, DroneState, GuidanceOutput, Setpoint
+from cgsim.types import Beams2D, DroneState, GridFrame, GuidanceOutput, Setpoint
 from cgsim.world.spec import World
 
 _LOG_SPACING_M = 0.2
@@ -137,6 +137,8 @@ class ItbrGuidance:
         fallback when the belief map has no path)."""
         self._boxes: BoxWorld | None = None
         self._fields = FieldCache(obstacle_cap_m=config.obstacle_distance_horizon_m)
+        self._free_fields = FieldCache(obstacle_cap_m=config.obstacle_distance_horizon_m)
+        """The fields of the belief map with its predicted obstacles free (a second search)."""
         self.last_beta = config.sampler.beta
         """The inverse temperature of the latest ``sample_and_weight``."""
         wd = config.watchdog
@@ -157,6 +159,7 @@ class ItbrGuidance:
         self._traj = PlanTrajectory.hold(0.0, world.start_w)
         self._prev_mean = self._prev_belief = self._prev_free = None
         self._fields.clear()
+        self._free_fields.clear()
         m = world.map
         frame = m.frame
         self._boxes = BoxWorld(frame, world.obstacle_height_m, self.config.safety.fcl_window_m)
@@ -395,7 +398,7 @@ class ItbrGuidance:
             free_grid = (
                 grid
                 if np.array_equal(certain, occupied)
-                else GridPlanner(certain, frame, inflation, start_xy, goal_xy)
+                else self._free_grid(certain, frame, inflation, start_xy, goal_xy)
             )
             look = self._solve(free_grid, self._prev_free if reuse else None, iterations, seed)
             self._prev_free = look
@@ -403,7 +406,7 @@ class ItbrGuidance:
             mean = self._go_and_look(mean, look, grid, predicted, pm.reliability, inflation)
         if mean.method == "fallback":
             if (certain != occupied).any():
-                free_grid = GridPlanner(certain, frame, inflation, start_xy, goal_xy)
+                free_grid = self._free_grid(certain, frame, inflation, start_xy, goal_xy)
                 # warm-started like every other search: a path drawn afresh at each replan
                 # wanders from one to the next, and the drone flies the wandering
                 previous_free = self._prev_free if reuse else None
@@ -413,6 +416,21 @@ class ItbrGuidance:
                     mean = dataclasses.replace(alternative, method="predicted_free")
         self._prev_mean = mean
         return mean
+
+    def _free_grid(
+        self,
+        certain: np.ndarray,
+        frame: GridFrame,
+        inflation_m: float,
+        start_xy: np.ndarray,
+        goal_xy: np.ndarray,
+    ) -> GridPlanner:
+        """The search grid of the certain obstacles only (predicted ones free), its fields kept
+        by their own cache: the same grid as ``GridPlanner(certain, ...)`` builds itself."""
+        inflated = self._free_fields.certain_inflated(
+            certain, frame, inflation_m, (np.asarray(start_xy, float), np.asarray(goal_xy, float))
+        )
+        return GridPlanner(certain, frame, inflation_m, start_xy, goal_xy, inflated=inflated)
 
     def _go_and_look(
         self,

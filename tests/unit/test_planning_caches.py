@@ -163,3 +163,44 @@ def test_planning_map_clips_float_layers_into_a_new_array() -> None:
     m = PlanningMap(occ, rel, RES, (0.0, 0.0), "f32")
     assert m.occupancy.max() == 1.0 and m.reliability.min() == 0.0
     assert occ.max() == 1.5 and rel.min() == -0.5  # the caller's arrays as they were
+
+
+@pytest.mark.parametrize("inflation", [0.25, 0.45])
+def test_certain_inflated_equals_the_grid_a_planner_builds_itself(inflation: float) -> None:
+    """The free search's cached grid (walls added scan by scan, the start moving, sometimes into
+    inflated space) has the same valid cells and clearance as ``GridPlanner`` makes whole."""
+    from cgsim.planning import field_cache
+    from cgsim.planning.rrt import GridPlanner
+
+    cache = FieldCache(obstacle_cap_m=1.0)
+    rng = np.random.default_rng(3)
+    occ = _occupied(11)
+    goal = np.array([7.5, 5.5])
+    windowed = 0
+    updated = field_cache._updated_inflated
+
+    def counting(*args):
+        nonlocal windowed
+        grid = updated(*args)
+        windowed += grid is not None
+        return grid
+
+    field_cache._updated_inflated = counting
+    try:
+        for step in range(14):
+            y, x = rng.integers(0, 56), rng.integers(0, 76)
+            occ = occ.copy()
+            occ[y : y + 3, x : x + 4] = True  # a wall seen
+            start = np.array([0.5 + 0.5 * step, 0.5 + 0.3 * step])
+            if occ[int(start[1] / RES), int(start[0] / RES)]:
+                continue
+            for _ in range(2):  # the second: the same cells, kept
+                mine = cache.certain_inflated(occ, FRAME, inflation, (start, goal))
+                ref = GridPlanner(occ, FRAME, inflation, start, goal)
+                np.testing.assert_array_equal(mine.valid, ref.valid)
+                np.testing.assert_array_equal(np.asarray(mine.clear_cells), np.asarray(ref._clear))
+    finally:
+        field_cache._updated_inflated = updated
+    assert cache.hits > 0 and cache.misses > 0
+    if inflation == 0.25:  # starts in free space: the clearance updated in windows, and equal
+        assert windowed > 0
