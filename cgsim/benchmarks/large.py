@@ -7,7 +7,9 @@ update's window grows with the free space (the RRT* clearance). The cases:
 - two open halls of 5 cm cells, 1000 x 1000 (50 m) and 2000 x 2000 (100 m): border walls and
   one 4 m wall between start and goal, about 9 s of flight;
 - the largest house plan of the real-map suite, ``heldout_house_854a08a4376d`` (1089 x 1331
-  cells, 75 s of flight; skipped, with the reason, without the shared maps).
+  cells, 75 s of flight; skipped, with the reason, without the shared maps), flown by ``cn``
+  whole and by ``cg`` for its first ``CG_FLIGHT_S`` seconds (predictions, the belief over the
+  whole map, and a second search with the predicted walls free at every replan).
 
 Each case is flown ``repeats`` times (seeded: the same flight each time); the figure is flight
 time over the median CPU time (``time.process_time``). No target: the README tracks these, and
@@ -16,6 +18,7 @@ resampling a map (``map.resample_m``) is the remedy for a grid finer than the pl
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import time
 from typing import Any
@@ -30,6 +33,7 @@ from cgsim.world.grid import OccupancyMap
 from cgsim.world.spec import World
 
 PLANNER = "cn"
+CG_FLIGHT_S = 20.0
 HALL_CELL_M = 0.05
 HALL_SIZES = (1000, 2000)
 HOUSE = "heldout_house_854a08a4376d"
@@ -65,19 +69,20 @@ def _house_world() -> World:
     return build_world(specs[HOUSE])
 
 
-def _fly(world: World, repeats: int) -> dict[str, Any]:
-    cfg = load_planner_config(PLANNER)
+def _fly(world: World, repeats: int, planner: str = PLANNER) -> dict[str, Any]:
+    cfg = load_planner_config(planner)
     cpu, result = [], None
     for _ in range(repeats):
         guidance = ItbrGuidance(cfg)
         cpu0 = time.process_time()
-        result = run_episode(world, guidance, EpisodeConfig(seed=0), planner_name=PLANNER)
+        result = run_episode(world, guidance, EpisodeConfig(seed=0), planner_name=planner)
         cpu.append(time.process_time() - cpu0)
     assert result is not None  # repeats >= 1
     cpu_s = statistics.median(cpu)
     h, w = world.map.shape
     return {
         "world": world.name,
+        "planner": planner,
         "cells": [h, w],
         "resolution_m": world.map.resolution_m,
         "outcome": result.outcome.value,
@@ -90,10 +95,14 @@ def _fly(world: World, repeats: int) -> dict[str, Any]:
 
 def run(repeats: int = 3) -> dict:
     cases = [_fly(hall_world(n), repeats) for n in HALL_SIZES]
-    out: dict[str, Any] = {"planner": PLANNER, "seed": 0, "repeats": repeats}
+    out: dict[str, Any] = {"seed": 0, "repeats": repeats}
     try:
-        cases.append(_fly(_house_world(), repeats))
+        house = _house_world()
     except CgsimError as exc:  # the shared maps folder is absent
         out["house_skipped"] = str(exc)
+    else:
+        cases.append(_fly(house, repeats))
+        first = dataclasses.replace(house, time_limit_s=CG_FLIGHT_S)
+        cases.append(_fly(first, repeats, planner="cg"))
     out["flights"] = cases
     return out

@@ -193,3 +193,20 @@ def test_real_houseexpo_crops_padding() -> None:
     m = load_houseexpo_png(f, 0.05)
     assert m.shape[0] < raw.shape[0] and m.shape[1] < raw.shape[1]
     assert 0.01 < 1 - m.occupied_fraction < 0.95  # some free floor inside the plan
+
+
+def test_npy_header_with_a_bytes_key_is_a_map_error(tmp_path):
+    """A damaged header that parses as a dict with a bytes key (numpy then fails to sort the
+    keys with a TypeError; found by the deep fuzz) names the file like any damaged .npy."""
+    import io
+
+    from cgsim.errors import MapFormatError
+    from cgsim.world.formats.npy import load_npy
+
+    buf = io.BytesIO()
+    np.save(buf, np.zeros((1, 1), bool), allow_pickle=False)
+    raw = buf.getvalue()
+    path = tmp_path / "m.npy"
+    path.write_bytes(raw[:11] + b"B" + raw[11:])  # {'descr': ...} -> {B'descr': ...}
+    with pytest.raises(MapFormatError, match="m.npy: not a readable .npy array"):
+        load_npy(path, 0.1)

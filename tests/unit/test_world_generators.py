@@ -102,3 +102,30 @@ def test_params_built_in_code_are_checked() -> None:
     with pytest.raises(ConfigError, match="generator 'rooms': field 'stop_prob' = 1.5: must be <="):
         RoomsParams(stop_prob=1.5)
     assert generate("rooms", 0, size_m=24).occupied.shape == (120, 120)  # an int is a number
+
+
+@pytest.mark.parametrize("radius", [0.5, 1.5, 2.5, 4.5, 8.5, 1.0, 2.3])
+def test_near_cells_is_the_dilation_by_a_disc(radius: float) -> None:
+    """The generators keep structures apart with a distance transform of a window: the same
+    cells as a dilation by ``disk_mask`` (which costs mask x disc)."""
+    from cgsim.world.gen.common import disk_mask, near_cells
+
+    rng = np.random.default_rng(int(radius * 10))
+    for density in (0.0, 0.002, 0.05):
+        mask = rng.random((47, 61)) < density
+        mask[5, 7] = density > 0  # edges and corners too
+        expected = ndimage.binary_dilation(mask, structure=disk_mask(radius))
+        np.testing.assert_array_equal(near_cells(mask, radius), expected)
+
+
+def test_fine_cells_generate_without_a_disc_per_pillar() -> None:
+    """Very fine cells (a mistyped resolution) make the gap a disc of hundreds of cells: the
+    generator still finishes and keeps its gap (a dilation per pillar took hours here)."""
+    occ = generate("forest", 0, size_m=12.0, resolution_m=0.01).occupied
+    assert occ.shape == (1200, 1200) and occ.any()
+    # pillars stay >= the 1.5 m gap apart: label them and compare centre distances loosely
+    labels, n = ndimage.label(occ)
+    assert n >= 2
+    dist = ndimage.distance_transform_edt(labels != 1)
+    others = labels > 1
+    assert dist[others].min() * 0.01 >= 1.5 - 0.02

@@ -10,13 +10,19 @@ import numpy as np
 from cgsim.errors import MapFormatError
 from cgsim.world.grid import OccupancyMap
 
+_UNREADABLE: tuple[type[Exception], ...] = (
+    ValueError, TypeError, OSError, EOFError, SyntaxError, RecursionError, tokenize.TokenError
+)
+"""What ``np.load`` raises for a damaged file: a damaged header reaches numpy's parser of Python
+literals (SyntaxError, TokenError, RecursionError), or a TypeError when the header's keys are not
+all strings (numpy sorts them)."""
+
 
 def load_npy(path: Path, resolution_m: float) -> OccupancyMap:
     """Read a ``.npy`` occupancy array (True / 1 = occupied)."""
     try:
         arr = np.load(path, allow_pickle=False)
-    # a damaged header reaches numpy's parser of Python literals: SyntaxError or TokenError
-    except (ValueError, OSError, EOFError, SyntaxError, tokenize.TokenError) as exc:
+    except _UNREADABLE as exc:
         raise MapFormatError(f"{path}: not a readable .npy array ({exc})") from None
     if arr.ndim != 2 or arr.size == 0:
         raise MapFormatError(f"{path}: expected a non-empty 2D array, got shape {arr.shape}")

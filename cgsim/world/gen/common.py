@@ -10,6 +10,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from cgsim.errors import ConfigError
 
@@ -47,6 +48,24 @@ def disk_mask(radius_cells: float) -> np.ndarray:
     r = int(math.ceil(radius_cells))
     d = np.arange(-r, r + 1)
     return (d[None, :] ** 2 + d[:, None] ** 2) <= radius_cells**2 + 1e-9
+
+
+def near_cells(mask: np.ndarray, radius_cells: float) -> np.ndarray:
+    """(H, W) bool: the cells whose centre lies within ``radius_cells`` of a True cell's centre,
+    the dilation of ``mask`` by ``disk_mask(radius_cells)`` (the same comparison of squared
+    distances), from a distance transform of the mask's bounding box grown by the radius: a
+    dilation by a disc costs mask x disc, hours for the discs of very fine cells."""
+    out = np.zeros(mask.shape, dtype=bool)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return out
+    r = int(math.ceil(radius_cells))
+    h, w = mask.shape
+    y0, y1 = max(0, int(rows[0]) - r), min(h, int(rows[-1]) + r + 1)
+    x0, x1 = max(0, int(cols[0]) - r), min(w, int(cols[-1]) + r + 1)
+    dist = ndimage.distance_transform_edt(~mask[y0:y1, x0:x1])
+    out[y0:y1, x0:x1] = dist * dist <= radius_cells**2 + 1e-9
+    return out
 
 
 def grid_shape(size_x_m: float, size_y_m: float, resolution_m: float) -> tuple[int, int]:

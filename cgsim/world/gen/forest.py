@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import binary_dilation
 
 from cgsim.tables import Checked, setting
 from cgsim.world.gen.common import (
@@ -18,6 +17,7 @@ from cgsim.world.gen.common import (
     disk_mask,
     gap_cells,
     grid_shape,
+    near_cells,
     require,
     to_cells,
 )
@@ -91,7 +91,7 @@ def _forbid(forbidden: np.ndarray, shape: np.ndarray, ix0: int, iy0: int, gap: i
     sh, sw = shape.shape
     pad = np.zeros((sh + 2 * gap, sw + 2 * gap), dtype=bool)
     pad[gap : gap + sh, gap : gap + sw] = shape
-    zone = binary_dilation(pad, structure=disk_mask(gap + 0.5))
+    zone = near_cells(pad, gap + 0.5)
     h, w = forbidden.shape
     y0, x0 = iy0 - gap, ix0 - gap
     cy0, cx0 = max(0, -y0), max(0, -x0)

@@ -18,10 +18,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import binary_dilation
 
 from cgsim.tables import Checked, setting
-from cgsim.world.gen.common import MIN_GAP_M, disk_mask, gap_cells, grid_shape, require
+from cgsim.world.gen.common import MIN_GAP_M, gap_cells, grid_shape, near_cells, require
 
 KIND = "traps"
 
@@ -138,7 +137,7 @@ def generate_traps(seed: int, p: TrapsParams) -> np.ndarray:
     forbidden[:gap], forbidden[-gap:], forbidden[:, :gap], forbidden[:, -gap:] = (True,) * 4
     reserved = np.zeros((h, w), dtype=bool)  # interiors and approach strips of placed traps
     approaches = np.zeros((h, w), dtype=bool)
-    zone = disk_mask(gap + 0.5)
+    apart_cells = gap + 0.5  # cells nearer a structure than this stay free (its gap)
     for _ in range(p.n_traps):
         rects, interior, approach, angle = _draw_trap(rng, p)
         for _try in range(20):
@@ -152,11 +151,11 @@ def generate_traps(seed: int, p: TrapsParams) -> np.ndarray:
             if (keep_free & occ).any() or _touches_border(walls | keep_free, gap):
                 continue
             occ |= walls
-            forbidden |= binary_dilation(walls, structure=zone)
+            forbidden |= near_cells(walls, apart_cells)
             reserved |= keep_free
             approaches |= front
             break
-    _scatter_clutter(occ, forbidden, approaches, rng, p, zone)
+    _scatter_clutter(occ, forbidden, approaches, rng, p, apart_cells)
     return occ
 
 
@@ -207,7 +206,7 @@ def _scatter_clutter(
     approaches: np.ndarray,
     rng: np.random.Generator,
     p: TrapsParams,
-    zone: np.ndarray,
+    apart_cells: float,
 ) -> None:
     """Axis-aligned blocks outside every gap zone and approach strip (interiors are allowed:
     clutter inside a dead end keeps the gap to its walls)."""
@@ -225,4 +224,4 @@ def _scatter_clutter(
         block = np.zeros_like(occ)
         block[box] = True
         occ |= block
-        forbidden |= binary_dilation(block, structure=zone)
+        forbidden |= near_cells(block, apart_cells)
