@@ -13,6 +13,10 @@ window round the new cells (:mod:`cgsim.planning.incremental_edt`, equal to the 
 bit for bit): on large real maps, where a scan adds walls at most replans, the transforms were
 most of a flight's time.
 
+The cg planner searches a second grid at most replans, the belief map with its predicted
+obstacles free; its obstacles are all certain, so a cache of its own keeps that grid up to date
+the same way (:meth:`FieldCache.certain_inflated`, bit for bit what ``GridPlanner`` builds).
+
 The obstacle distance may be capped (``FieldCache(obstacle_cap_m=...)``): every reader of it
 (reward, B-spline clearance, inflation, the safety check's proof of clearance) only tells
 distances apart below its own largest threshold, so a field capped above all of them gives the
