@@ -101,7 +101,7 @@ class CgProviderConfig(Checked):
     """Predicted obstacles count only within this distance of an observed cell (0: everywhere).
     Off by default; an experiment against the belief filling large unseen areas with the
     predictor's prior (docs/cg.md, courtyard 6)."""
-    seed: int = 0
+    seed: int = setting(0, ge=0, le=2**64 - 1)
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
 
 

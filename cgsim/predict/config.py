@@ -70,7 +70,7 @@ class DataConfig(_Table):
     tiles_per_generated_map: int = setting(12, ge=0)
     val_tiles_per_map: int = setting(24, ge=0)
     """Validation tiles per real validation map (generated: tiles_per_generated_map)."""
-    seed: int = 0
+    seed: int = setting(0, ge=0, le=2**64 - 1)
 
 
 @dataclass
@@ -93,7 +93,7 @@ class TrainConfig(_Table):
     """Such a tile reveals a uniform random fraction of its cells up to this."""
     reveal_patch_m: float = setting(3.0, gt=0)
     """Side of a revealed patch, metres (the flights' ``reveal_initial_context`` default)."""
-    seed: int = 0
+    seed: int = setting(0, ge=0, le=2**64 - 1)
     threads: int = setting(2, ge=1)
     out_dir: str = "logs/predictor"
     """Where the lean checkpoint (weights + config) goes, as ``predictor.pt``. Not the shipped

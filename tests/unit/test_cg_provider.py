@@ -342,6 +342,7 @@ def test_window_side_is_metres_whatever_the_map_resolution():
         ({"belief": "mean"}, "field 'provider_options.belief' = 'mean': must be one of"),
         ({"fusion_weight": 0.0}, "field 'provider_options.fusion_weight' = 0.0: must be > 0"),
         ({"predictor": "nearest", "predictor_options": {"bogus": 1}}, "predictor_options"),
+        ({"seed": -1}, "field 'provider_options.seed' = -1: must be >= 0"),  # the deep fuzz
     ],
 )
 def test_config_errors_name_the_field(options, message):

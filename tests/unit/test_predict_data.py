@@ -110,6 +110,9 @@ def test_config_unknown_keys_and_bad_values(tmp_path):
         from_dict({"train": {"stepz": 3}})
     with pytest.raises(ConfigError, match="sampler.steps"):
         from_dict({"sampler": {"steps": 60}})
+    for part in ("train", "data"):  # numpy's and torch's seeds take no negative numbers
+        with pytest.raises(ConfigError, match=f"{part}.seed"):
+            from_dict({part: {"seed": -1}})
     p = tmp_path / "c.toml"
     p.write_text("[train]\nsteps = 7\n")
     assert load_config(p).train.steps == 7
