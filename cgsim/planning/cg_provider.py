@@ -200,7 +200,8 @@ class ContextGenerativeProvider:
         if self._context is None or self.belief is None:
             return None
         ctx = self._context
-        return ctx.occupied | (self.belief.obstacles() & ~ctx.known & self._within_reach)
+        obstacles = self._belief_layers(self.belief)[0]  # made once per belief change
+        return ctx.occupied | (obstacles & ~ctx.known & self._within_reach)
 
     def mean_prediction_time_s(self) -> float:
         return self.prediction_time_s / self.n_predictions if self.n_predictions else 0.0

@@ -215,21 +215,7 @@ class FieldCache:
         # the padding ring (the map edge) is a certain obstacle: with every obstacle certain,
         # the nearest one's reliability is 1 wherever it is
         all_certain = bool((pm.reliability[occ] == 1.0).all())
-        entry = self._obstacles
-        if entry is not None and entry.occupied.shape != occ.shape:
-            entry = None  # another map: nothing to reuse
-        if (
-            entry is not None
-            and np.array_equal(entry.occupied, occ)
-            and (all_certain or entry.nearest is not None)
-        ):
-            self.hits += 1
-        else:
-            self.misses += 1
-            previous = entry if all_certain and WINDOWED_UPDATES else None
-            cap_cells = self._cap_cells(pm.resolution_m)
-            entry = _obstacle_fields(occ, pm.resolution_m, previous, cap_cells)
-            self._obstacles = entry
+        entry = self._obstacle_entry(occ, pm.resolution_m, need_nearest=not all_certain)
         if all_certain:
             return frame, entry.distance_m, self._certain_reliability(occ.shape)
         assert entry.nearest is not None  # computed whole when an obstacle is uncertain
@@ -249,18 +235,10 @@ class FieldCache:
         key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m),
                tuple(np.asarray(goal_xy, float).tolist()))
         cached = self._inflated
-        same_key = cached is not None and cached[0] == key
-        if cached is not None and same_key and np.array_equal(cached[1].occupied, occupied):
+        if cached is not None and cached[0] == key and np.array_equal(cached[1].occupied, occupied):
             return cached[1]
         valid = valid_cells(occupied, edge_distance_m, frame, inflation_m, (goal_xy,))
-        grid = None
-        if cached is not None and same_key and WINDOWED_UPDATES:
-            grid = _updated_inflated(cached[1], occupied, valid)
-        if grid is None:
-            grid = _inflated_from_valid(occupied, valid)
-        self._inflated = (key, grid)
-        return grid
-
+        return self._inflated_of_valid(key, occupied, valid)
 
     def certain_inflated(
         self,
@@ -278,36 +256,50 @@ class FieldCache:
         updated in a window as walls are added; the clearance is updated in a window when cells
         only left the valid set (the carved discs usually lie in free space), else made whole.
         """
-        distance_m = self._certain_distance_m(certain, frame.resolution_m)
+        entry = self._obstacle_entry(certain, frame.resolution_m, need_nearest=False)
+        distance_m = entry.distance_m
         valid = valid_cells(certain, distance_m, frame, inflation_m, carve_xy)
         key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m))
+        return self._inflated_of_valid(key, certain, valid)
+
+    def _obstacle_entry(
+        self, occ: np.ndarray, resolution_m: float, need_nearest: bool
+    ) -> _ObstacleFields:
+        """The cached fields of ``occ`` (with the nearest-obstacle indices when
+        ``need_nearest``): kept when ``occ`` is the same, updated in a window from the last ones
+        when walls were only added and the indices are not needed, else made whole."""
+        entry = self._obstacles
+        if entry is not None and entry.occupied.shape != occ.shape:
+            entry = None  # another map: nothing to reuse
+        if (
+            entry is not None
+            and np.array_equal(entry.occupied, occ)
+            and (not need_nearest or entry.nearest is not None)
+        ):
+            self.hits += 1
+            return entry
+        self.misses += 1
+        previous = entry if not need_nearest and WINDOWED_UPDATES else None
+        entry = _obstacle_fields(occ, resolution_m, previous, self._cap_cells(resolution_m))
+        self._obstacles = entry
+        return entry
+
+    def _inflated_of_valid(
+        self, key: tuple, occupied: np.ndarray, valid: np.ndarray
+    ) -> InflatedGrid:
+        """The inflated grid of ``valid`` (cached under ``key``): the cached clearance when the
+        cells are the same, updated in a window when cells only left the valid set, else whole."""
         cached = self._inflated
         grid = None
         if cached is not None and cached[0] == key:
             if np.array_equal(cached[1].valid, valid):  # the same cells: the same clearance
-                grid = InflatedGrid(certain, valid, cached[1].clear_cells)
+                grid = InflatedGrid(occupied, valid, cached[1].clear_cells)
             elif WINDOWED_UPDATES:
-                grid = _updated_inflated(cached[1], certain, valid)
+                grid = _updated_inflated(cached[1], occupied, valid)
         if grid is None:
-            grid = _inflated_from_valid(certain, valid)
+            grid = _inflated_from_valid(occupied, valid)
         self._inflated = (key, grid)
         return grid
-
-    def _certain_distance_m(self, occ: np.ndarray, resolution_m: float) -> np.ndarray:
-        """The edge distance of obstacles that are all certain (capped like the obstacle
-        field's), from the last one when only walls were added."""
-        entry = self._obstacles
-        if entry is not None and entry.occupied.shape != occ.shape:
-            entry = None
-        if entry is not None and np.array_equal(entry.occupied, occ):
-            self.hits += 1
-            return entry.distance_m
-        self.misses += 1
-        entry = _obstacle_fields(
-            occ, resolution_m, entry if WINDOWED_UPDATES else None, self._cap_cells(resolution_m)
-        )
-        self._obstacles = entry
-        return entry.distance_m
 
     def _cap_cells(self, resolution_m: float) -> float | None:
         """The obstacle field's cap in the padded transform's cells (centre distances); the

@@ -49,14 +49,14 @@ def resampled_cells(
     rows = slice(0, nh) if rows is None else slice(*rows.indices(nh))
     cols = slice(0, nw) if cols is None else slice(*cols.indices(nw))
 
-    def ranges(new: range, n_old: int) -> tuple[np.ndarray, np.ndarray]:
+    def ranges(new: slice, n_old: int) -> tuple[np.ndarray, np.ndarray]:
         j = np.arange(new.start, new.stop)
         lo = np.clip(np.floor(j * ratio + 1e-9).astype(np.int64), 0, n_old - 1)
         hi = np.clip(np.ceil((j + 1) * ratio - 1e-9).astype(np.int64), lo + 1, n_old)
         return lo, hi
 
-    x0, x1 = ranges(range(cols.start, cols.stop), w)
-    y0, y1 = ranges(range(rows.start, rows.stop), h)
+    x0, x1 = ranges(cols, w)
+    y0, y1 = ranges(rows, h)
     if len(x0) == 0 or len(y0) == 0:
         return np.zeros((len(y0), len(x0)), dtype=bool)
     # an integral image of the old cells under the window (its counts are exact integers)
