@@ -90,8 +90,13 @@ def _prediction(repeats: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         predictor.predict(ctx, region, cfg.k, rng)
         times.append(time.perf_counter() - t0)
-    return {"window_m": cfg.window_m, "k": cfg.k, "predictor_options": cfg.predictor_options,
-            "median_s": round(statistics.median(times), 4), "max_s": round(max(times), 4)}
+    return {
+        "window_m": cfg.window_m,
+        "k": cfg.k,
+        "predictor_options": cfg.predictor_options,
+        "median_s": round(statistics.median(times), 4),
+        "max_s": round(max(times), 4),
+    }
 
 
 def run(repeats: int = 3) -> dict[str, Any]:

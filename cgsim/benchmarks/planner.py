@@ -138,10 +138,16 @@ def _replan(world: World, repeats: int) -> dict:
                 goal,
                 evaluation.distance_m,
             )
-            mean = grid.plan(cfg.rrt.time_budget_s, cfg.rrt.range_m, cfg.rrt.goal_bias,
-                             iterations=cfg.rrt.iterations, seed=1 + rep * len(pairs) + k,
-                             k_nearest=cfg.rrt.k_nearest, grid_search=cfg.rrt.grid_search,
-                             grid_check=cfg.rrt.grid_check)
+            mean = grid.plan(
+                cfg.rrt.time_budget_s,
+                cfg.rrt.range_m,
+                cfg.rrt.goal_bias,
+                iterations=cfg.rrt.iterations,
+                seed=1 + rep * len(pairs) + k,
+                k_nearest=cfg.rrt.k_nearest,
+                grid_search=cfg.rrt.grid_search,
+                grid_check=cfg.rrt.grid_check,
+            )
             smooth = smooth_path(
                 mean.path_xy, mean.reachable, evaluation.distance_m, evaluation.frame, cfg.bspline
             )
@@ -202,13 +208,15 @@ def _flight(world_name: str, repeats: int) -> dict:
         result = run_episode(world, guidance, EpisodeConfig(seed=0), planner_name=cfg.name)
         cpu_s = time.process_time() - cpu0
         st = guidance.stats
-        rows.append({
-            "cpu_s": cpu_s,
-            "wall_s": result.wall_time_s,
-            "planner_s": st.total_time_s,
-            "stages": dict(st.stage_time_s),
-            "result": result,
-        })
+        rows.append(
+            {
+                "cpu_s": cpu_s,
+                "wall_s": result.wall_time_s,
+                "planner_s": st.total_time_s,
+                "stages": dict(st.stage_time_s),
+                "result": result,
+            }
+        )
     result = rows[0]["result"]  # seeded: every repeat flies the same flight
     med = {k: statistics.median(r[k] for r in rows) for k in ("cpu_s", "wall_s", "planner_s")}
     stages = {

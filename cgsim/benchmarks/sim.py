@@ -75,8 +75,7 @@ def _measure_scene(model: mujoco.MjModel, start_w: np.ndarray, repeats: int) -> 
         "mj_step_only": _rate(raw, STEPS, repeats),
         "physics": _rate(physics, STEPS, repeats),
         "physics_controller": _rate(with_controller, STEPS, repeats),
-        "physics_controller_reference_contacts": _rate(with_reference_and_contacts, STEPS,
-                                                        repeats),
+        "physics_controller_reference_contacts": _rate(with_reference_and_contacts, STEPS, repeats),
     }
     out_d: dict = {"ngeom": int(model.ngeom)}
     for k, v in rates.items():
@@ -102,6 +101,5 @@ def run(repeats: int = 5) -> dict:
         "target_physics_controller_steps_per_s": TARGET_STEPS_PER_S,
         "mujoco_version": mujoco.__version__,
         "empty_scene": _measure_scene(empty, np.array([0.0, 0.0, 1.0]), repeats),
-        "world": {"name": world.name,
-                  **_measure_scene(world_model, world.start_w, repeats)},
+        "world": {"name": world.name, **_measure_scene(world_model, world.start_w, repeats)},
     }

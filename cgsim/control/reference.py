@@ -53,8 +53,9 @@ class WaypointTrajectory:
     ) -> None:
         pts = np.asarray(waypoints_w, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
-            raise ConfigError(f"WaypointTrajectory: waypoints_w must be finite (M, 3), got "
-                              f"shape {pts.shape}")
+            raise ConfigError(
+                f"WaypointTrajectory: waypoints_w must be finite (M, 3), got shape {pts.shape}"
+            )
         for name, v in (("max_speed_m_s", max_speed_m_s), ("max_acc_m_s2", max_acc_m_s2)):
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"WaypointTrajectory: {name} must be > 0, got {v}")
@@ -175,8 +176,12 @@ class FigureEightTrajectory:
         c = np.asarray(centre_w, dtype=float)
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise ConfigError(f"figure_eight: centre_w must be 3 finite numbers, got {centre_w}")
-        for name, v in (("half_width_m", half_width_m), ("peak_speed_m_s", peak_speed_m_s),
-                        ("laps", laps), ("ramp_s", ramp_s)):
+        for name, v in (
+            ("half_width_m", half_width_m),
+            ("peak_speed_m_s", peak_speed_m_s),
+            ("laps", laps),
+            ("ramp_s", ramp_s),
+        ):
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"figure_eight: {name} must be > 0, got {v}")
         self.centre_w = c
@@ -239,8 +244,14 @@ def _smooth_int(u: float) -> float:
 class StepReference:
     """Hold ``start_w`` until ``t_step_s``, then ``start_w + step_w``; no velocity feed-forward."""
 
-    def __init__(self, start_w: np.ndarray, step_w: np.ndarray, t_step_s: float = 0.0,
-                 hold_s: float = 5.0, yaw_rad: float = 0.0) -> None:
+    def __init__(
+        self,
+        start_w: np.ndarray,
+        step_w: np.ndarray,
+        t_step_s: float = 0.0,
+        hold_s: float = 5.0,
+        yaw_rad: float = 0.0,
+    ) -> None:
         self.start_w = np.asarray(start_w, dtype=float).copy()
         self.end_w = self.start_w + np.asarray(step_w, dtype=float)
         if self.start_w.shape != (3,) or self.end_w.shape != (3,):
@@ -254,8 +265,13 @@ class StepReference:
         return Setpoint(pos.copy(), yaw_rad=self.yaw_rad)
 
 
-def step_reference(start_w: np.ndarray, step_w: np.ndarray, t_step_s: float = 0.0,
-                   hold_s: float = 5.0, yaw_rad: float = 0.0) -> StepReference:
+def step_reference(
+    start_w: np.ndarray,
+    step_w: np.ndarray,
+    t_step_s: float = 0.0,
+    hold_s: float = 5.0,
+    yaw_rad: float = 0.0,
+) -> StepReference:
     """A position step of ``step_w`` (m) at ``t_step_s``, held ``hold_s`` after."""
     return StepReference(start_w, step_w, t_step_s, hold_s, yaw_rad)
 

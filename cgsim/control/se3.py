@@ -53,20 +53,32 @@ class Se3ControllerConfig:
 
     def __post_init__(self) -> None:
         g = self.gains
-        for name in ("kp_xy_1_s2", "kv_xy_1_s", "kp_z_1_s2", "kv_z_1_s", "kr_rp_1_s2",
-                     "kw_rp_1_s", "kr_yaw_1_s2", "kw_yaw_1_s"):
+        for name in (
+            "kp_xy_1_s2",
+            "kv_xy_1_s",
+            "kp_z_1_s2",
+            "kv_z_1_s",
+            "kr_rp_1_s2",
+            "kw_rp_1_s",
+            "kr_yaw_1_s2",
+            "kw_yaw_1_s",
+        ):
             value = getattr(g, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError(f"Se3Gains.{name} must be finite and >= 0, got {value}")
         if not 0 < self.max_tilt_rad < math.pi / 2:
-            raise ConfigError(f"Se3ControllerConfig.max_tilt_rad must lie in (0, pi/2), got "
-                              f"{self.max_tilt_rad}")
+            raise ConfigError(
+                f"Se3ControllerConfig.max_tilt_rad must lie in (0, pi/2), got {self.max_tilt_rad}"
+            )
         if not self.max_climb_acc_m_s2 > 0:
-            raise ConfigError(f"Se3ControllerConfig.max_climb_acc_m_s2 must be > 0, got "
-                              f"{self.max_climb_acc_m_s2}")
+            raise ConfigError(
+                f"Se3ControllerConfig.max_climb_acc_m_s2 must be > 0, got {self.max_climb_acc_m_s2}"
+            )
         if not 0 < self.max_sink_acc_m_s2 < 9.81:
-            raise ConfigError(f"Se3ControllerConfig.max_sink_acc_m_s2 must lie in (0, 9.81), got "
-                              f"{self.max_sink_acc_m_s2}")
+            raise ConfigError(
+                f"Se3ControllerConfig.max_sink_acc_m_s2 must lie in (0, 9.81), got "
+                f"{self.max_sink_acc_m_s2}"
+            )
 
 
 class Se3Controller:
@@ -93,9 +105,7 @@ class Se3Controller:
         self._j = tuple(float(v) for v in self.params.inertia_kg_m2)
         self._a_xy_max = self.params.gravity_m_s2 * math.tan(self.config.max_tilt_rad)
 
-    def wrench(
-        self, state: DroneState, setpoint: Setpoint
-    ) -> tuple[float, float, float, float]:
+    def wrench(self, state: DroneState, setpoint: Setpoint) -> tuple[float, float, float, float]:
         """(collective thrust N, torque_x, torque_y, torque_z N m in the body frame)."""
         px, py, pz = state.pos_w.tolist()
         qw, qx, qy, qz = state.quat_wxyz.tolist()

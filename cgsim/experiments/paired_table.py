@@ -116,10 +116,17 @@ def _sort_key(group: str) -> tuple[float, str]:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", help="results JSONL of a sweep with cn and cg")
-    ap.add_argument("--by", choices=GROUPINGS, default="world",
-                    help="one row per world, per world family, or per revealed fraction")
-    ap.add_argument("--planner", default="cg",
-                    help="the planner compared with cn (default cg): a variant or a reference")
+    ap.add_argument(
+        "--by",
+        choices=GROUPINGS,
+        default="world",
+        help="one row per world, per world family, or per revealed fraction",
+    )
+    ap.add_argument(
+        "--planner",
+        default="cg",
+        help="the planner compared with cn (default cg): a variant or a reference",
+    )
     args = ap.parse_args(argv)
     try:
         print(table(read_rows(args.results), args.by, args.planner))

@@ -199,7 +199,7 @@ def render(entries: list[Entry]) -> str:
     lines += [
         'name = "real_maps"',
         f'description = "oracle / CN / CG on {len(entries)} real-map cases '
-        f'({counts["city"]} city tiles, {counts["rooms"]} room tiles, '
+        f"({counts['city']} city tiles, {counts['rooms']} room tiles, "
         f'{counts["house"]} house plans)"',
         f"planners = [{', '.join(repr(p).replace(chr(39), chr(34)) for p in PLANNERS)}]",
         'seeds = [0]\ninitial_context = [0.0]\nsensor = "planar_360"\nlogs = false',

@@ -118,8 +118,9 @@ def smooth_path(
         # Only the first part is optimised, so only it is a spline: the rest stays the polyline
         # (densified) and is re-smoothed as the drone comes nearer. This keeps the cost per
         # replan independent of the distance to the goal.
-        return _smooth_prefix(path_xy, s_vertices, reachable, cut_m, distance_m, frame, cfg,
-                              out_spacing_m, goal)
+        return _smooth_prefix(
+            path_xy, s_vertices, reachable, cut_m, distance_m, frame, cfg, out_spacing_m, goal
+        )
     s_link = s_vertices[max(0, reachable - 1)] if reachable < len(path_xy) else np.inf
     ctrl0, s_ctrl = resample_polyline(path_xy, cfg.control_spacing_m)
     short = len(ctrl0) < _DEGREE + 1

@@ -232,8 +232,13 @@ class FieldCache:
         goal_xy: np.ndarray,
     ) -> InflatedGrid:
         """The inflated grid of the obstacles last given to :meth:`obstacle_fields`, goal carved."""
-        key = (frame.shape, frame.resolution_m, tuple(frame.origin_xy), float(inflation_m),
-               tuple(np.asarray(goal_xy, float).tolist()))
+        key = (
+            frame.shape,
+            frame.resolution_m,
+            tuple(frame.origin_xy),
+            float(inflation_m),
+            tuple(np.asarray(goal_xy, float).tolist()),
+        )
         cached = self._inflated
         if cached is not None and cached[0] == key and np.array_equal(cached[1].occupied, occupied):
             return cached[1]

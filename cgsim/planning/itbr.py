@@ -511,21 +511,41 @@ class ItbrGuidance:
         self._prev_mean = None  # every recovery searches afresh
         if firing.recovery == "fresh":
             n = int(round(self.config.rrt.iterations * wd.fresh_iterations_factor))
-            return _Recovery("fresh", firing.t_s, firing.t_s, f"planning afresh ({n} RRT* "
-                             "iterations, previous path dropped, grid search behind it)")
+            return _Recovery(
+                "fresh",
+                firing.t_s,
+                firing.t_s,
+                f"planning afresh ({n} RRT* "
+                "iterations, previous path dropped, grid search behind it)",
+            )
         until = firing.t_s + wd.recovery_s
         if firing.recovery == "relax":
             inflation = radius + wd.relaxed_margin_m
-            return _Recovery("relax", firing.t_s, until, f"relaxing clearance for "
-                             f"{wd.recovery_s:g} s (inflation {inflation:.2f} m, "
-                             f"clearance targets {radius + wd.relaxed_clearance_m:.2f} m)")
+            return _Recovery(
+                "relax",
+                firing.t_s,
+                until,
+                f"relaxing clearance for "
+                f"{wd.recovery_s:g} s (inflation {inflation:.2f} m, "
+                f"clearance targets {radius + wd.relaxed_clearance_m:.2f} m)",
+            )
         target = _back_along(self._trail, wd.back_out_m)
         if np.linalg.norm(target - pos_xy) <= wd.stall_radius_m:
-            return _Recovery("relax", firing.t_s, until, "nothing flown to back out along; "
-                             + self._start_recovery(dataclasses.replace(firing, recovery="relax"),
-                                                    pos_xy).what)
-        return _Recovery("back_out", firing.t_s, until, f"backing out {wd.back_out_m:g} m along "
-                         f"the flown path to ({target[0]:.2f}, {target[1]:.2f})", target)
+            return _Recovery(
+                "relax",
+                firing.t_s,
+                until,
+                "nothing flown to back out along; "
+                + self._start_recovery(dataclasses.replace(firing, recovery="relax"), pos_xy).what,
+            )
+        return _Recovery(
+            "back_out",
+            firing.t_s,
+            until,
+            f"backing out {wd.back_out_m:g} m along "
+            f"the flown path to ({target[0]:.2f}, {target[1]:.2f})",
+            target,
+        )
 
     def _recovery_now(self, t_s: float, state: DroneState) -> _Recovery | None:
         """The recovery in force at ``t_s`` (a 'fresh' one lasts one replan; a back-out ends

@@ -112,7 +112,8 @@ class PlanTrajectory:
         s = tau - i * self.dt_s
         s2 = s * s
         # rows: d/ds^0, d/ds^1 and d/ds^2 of [s^3, s^2, s, 1]
-        powers = np.array(((s2 * s, s2, s, 1.0), (3.0 * s2, 2.0 * s, 1.0, 0.0),
-                           (6.0 * s, 2.0, 0.0, 0.0)))
+        powers = np.array(
+            ((s2 * s, s2, s, 1.0), (3.0 * s2, 2.0 * s, 1.0, 0.0), (6.0 * s, 2.0, 0.0, 0.0))
+        )
         pva = powers @ self._coef[i]
         return Setpoint(pva[0], pva[1], pva[2], yaw_rad=self.yaw_rad)

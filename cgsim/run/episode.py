@@ -81,8 +81,16 @@ class EpisodeSeries:
     ess: list[float] = field(default_factory=list)
     """Effective sample size 1 / sum w^2 of each of those replans' importance weights."""
 
-    def add(self, t_s: float, *, dist_to_goal_m: float, explored_area_m2: float, n_eff: float,
-            m_acc_unobserved: float, m_acc_map: float) -> None:
+    def add(
+        self,
+        t_s: float,
+        *,
+        dist_to_goal_m: float,
+        explored_area_m2: float,
+        n_eff: float,
+        m_acc_unobserved: float,
+        m_acc_map: float,
+    ) -> None:
         """Append one scan's values."""
         self.t_s.append(t_s)
         self.dist_to_goal_m.append(dist_to_goal_m)
@@ -198,8 +206,9 @@ class _Ticks:
     n_steps: int
 
     @classmethod
-    def of(cls, cfg: EpisodeConfig, scan_rate_hz: float, replan_period_s: float,
-           time_limit_s: float) -> _Ticks:
+    def of(
+        cls, cfg: EpisodeConfig, scan_rate_hz: float, replan_period_s: float, time_limit_s: float
+    ) -> _Ticks:
         rate = cfg.physics_rate_hz
         n_steps = int(round(time_limit_s * rate))
         once = math.isinf(replan_period_s)
@@ -233,8 +242,12 @@ class _Episode:
         self.clearance = _clearance_field_m(world)
         self.d0 = float(np.linalg.norm(world.start_w - world.goal_w))
         at_goal = self.d0 <= cfg.goal_tolerance_m
-        self.shortest_m = 0.0 if at_goal else shortest_path_length_m(
-            world.map, world.start_xy, world.goal_xy, cfg.reference_clearance_m
+        self.shortest_m = (
+            0.0
+            if at_goal
+            else shortest_path_length_m(
+                world.map, world.start_xy, world.goal_xy, cfg.reference_clearance_m
+            )
         )
         """Shortest reference path on the true map (0 at the goal; inf: unreachable)."""
         self.settled: Outcome | None = None
@@ -243,8 +256,9 @@ class _Episode:
             self.settled = Outcome.GOAL
         elif not math.isfinite(self.shortest_m):
             self.settled = Outcome.UNREACHABLE
-        self.ticks = _Ticks.of(cfg, self.sensor_cfg.rate_hz, guidance.replan_period_s,
-                               world.time_limit_s)
+        self.ticks = _Ticks.of(
+            cfg, self.sensor_cfg.rate_hz, guidance.replan_period_s, world.time_limit_s
+        )
         self.observation: Observation | None = None
         self.belief: np.ndarray | None = None
         """(H, W) bool: the guidance's belief map for M_Acc (None: the context, unknown free)."""
@@ -260,9 +274,17 @@ class _Episode:
         """Hand the recorder the flight's metadata and true map, and reset the guidance."""
         w, cfg = self.world, self.cfg
         self.recorder.start(
-            {**meta, "world": w.name, "planner": planner_name, "seed": cfg.seed,
-             "episode": asdict(cfg), "start_xy": list(w.start_xy), "goal_xy": list(w.goal_xy),
-             "altitude_m": w.altitude_m, "time_limit_s": w.time_limit_s},
+            {
+                **meta,
+                "world": w.name,
+                "planner": planner_name,
+                "seed": cfg.seed,
+                "episode": asdict(cfg),
+                "start_xy": list(w.start_xy),
+                "goal_xy": list(w.goal_xy),
+                "altitude_m": w.altitude_m,
+                "time_limit_s": w.time_limit_s,
+            },
             w.map,
             w.obstacle_height_m,
         )
@@ -298,8 +320,15 @@ class _Episode:
             motor_thrusts(state, setpoint, out=thrust)
             state_tick = step % state_every == 0
             if state_tick:
-                log_state(t, state.pos_w, state.quat_wxyz, state.vel_w, setpoint.pos_w,
-                          setpoint.vel_w, thrust)
+                log_state(
+                    t,
+                    state.pos_w,
+                    state.quat_wxyz,
+                    state.vel_w,
+                    setpoint.pos_w,
+                    setpoint.vel_w,
+                    thrust,
+                )
             if step == n_steps:
                 break
             sim.step(thrust)
@@ -338,12 +367,17 @@ class _Episode:
         # M_Acc of the guidance's belief; cells observed since it was made count as observed
         belief = occupied if self.belief is None else np.where(known, occupied, self.belief)
         acc_unobs, acc_map = map_accuracy(self.world.map.occupied, belief, known)
-        metrics = {"dist_to_goal_m": dist, "explored_area_m2": explored,
-                   "n_eff": navigation_efficiency(self.d0, dist, explored),
-                   "m_acc_unobserved": acc_unobs, "m_acc_map": acc_map}
+        metrics = {
+            "dist_to_goal_m": dist,
+            "explored_area_m2": explored,
+            "n_eff": navigation_efficiency(self.d0, dist, explored),
+            "m_acc_unobserved": acc_unobs,
+            "m_acc_map": acc_map,
+        }
         self.series.add(t, **metrics)
-        self.recorder.log_scan(t, scan.origin_w, scan.dirs_w, scan.ranges_m,
-                               self.sensor_cfg.max_range_m)
+        self.recorder.log_scan(
+            t, scan.origin_w, scan.dirs_w, scan.ranges_m, self.sensor_cfg.max_range_m
+        )
         return metrics
 
     def _replan(self, t: float) -> dict[str, float]:
@@ -362,12 +396,14 @@ class _Episode:
             metrics["ess"] = out.ess
         plan = out.plan
         if plan is not None:
-            self.recorder.log_plan(t, plan.mean_path_w, plan.samples_w, plan.weights,
-                                   plan.executed_w)
+            self.recorder.log_plan(
+                t, plan.mean_path_w, plan.samples_w, plan.weights, plan.executed_w
+            )
         if out.predicted_occupancy is not None:
             ctx = self.context
-            self.recorder.log_grid(t, "predicted", out.predicted_occupancy, ctx.resolution_m,
-                                   ctx.origin_xy)
+            self.recorder.log_grid(
+                t, "predicted", out.predicted_occupancy, ctx.resolution_m, ctx.origin_xy
+            )
         return metrics
 
     def _track(self) -> None:

@@ -52,16 +52,18 @@ class DroneSim:
 
         body_of = model.geom_bodyid
         self.drone_geoms = frozenset(
-            int(g) for g in np.flatnonzero(
+            int(g)
+            for g in np.flatnonzero(
                 (body_of == self.body_id) & (model.geom_group == C.GROUP_DRONE_COLLISION)
             )
         )
         world_static = body_of == 0
         is_plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
         self.floor_geoms = frozenset(int(g) for g in np.flatnonzero(world_static & is_plane))
-        self.obstacle_geoms = frozenset(
-            int(g) for g in np.flatnonzero(world_static & (model.geom_contype != 0))
-        ) - self.floor_geoms
+        self.obstacle_geoms = (
+            frozenset(int(g) for g in np.flatnonzero(world_static & (model.geom_contype != 0)))
+            - self.floor_geoms
+        )
         # rest height: body origin above the floor when the collision hull sits on it
         self.rest_height_m = _rest_height(model, self.drone_geoms)
         self.params = vehicle_params_from_model(model)

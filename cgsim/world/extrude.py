@@ -139,7 +139,10 @@ def boundary_walls(
     cx, cy, t, hz = (x0 + x1) / 2, (y0 + y1) / 2, BOUNDARY_WALL_THICKNESS_M, height_m / 2
     half_w, half_h = (x1 - x0) / 2 + t, (y1 - y0) / 2 + t
     center = [
-        (cx, y0 - t / 2, hz), (cx, y1 + t / 2, hz), (x0 - t / 2, cy, hz), (x1 + t / 2, cy, hz)
+        (cx, y0 - t / 2, hz),
+        (cx, y1 + t / 2, hz),
+        (x0 - t / 2, cy, hz),
+        (x1 + t / 2, cy, hz),
     ]
     half = [(half_w, t / 2, hz), (half_w, t / 2, hz), (t / 2, half_h, hz), (t / 2, half_h, hz)]
     return np.array(center, dtype=float), np.array(half, dtype=float)

@@ -23,9 +23,12 @@ from cgsim.experiments.check_baseline import HEADER_KEY, planner_sha256
 pytestmark = pytest.mark.slow
 
 WORLDS = (
-    '\n[[worlds]]\nname = "small_dead_end"\n' + small_dead_end("worlds.")
-    + '\n[[worlds]]\nname = "small_forest"\n' + small_forest("worlds.")
-    + '\n[[worlds]]\nname = "small_forest_hurried"\n' + small_forest("worlds.", time_limit_s=2.0)
+    '\n[[worlds]]\nname = "small_dead_end"\n'
+    + small_dead_end("worlds.")
+    + '\n[[worlds]]\nname = "small_forest"\n'
+    + small_forest("worlds.")
+    + '\n[[worlds]]\nname = "small_forest_hurried"\n'
+    + small_forest("worlds.", time_limit_s=2.0)
 )
 STUDY = 'name = "check_tiny"\nplanners = ["cn"]\nseeds = [0]\ntime_limit_s = 30\n' + WORLDS
 HURRIED = "small_forest_hurried|cn|"

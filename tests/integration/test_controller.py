@@ -37,9 +37,15 @@ class Flight:
     collided: bool
 
 
-def fly(traj: Trajectory, start_w, duration_s: float, noise_n: float = MOTOR_NOISE_N,
-        on_ground: bool = False, seed: int = 0,
-        config: Se3ControllerConfig | None = None) -> Flight:
+def fly(
+    traj: Trajectory,
+    start_w,
+    duration_s: float,
+    noise_n: float = MOTOR_NOISE_N,
+    on_ground: bool = False,
+    seed: int = 0,
+    config: Se3ControllerConfig | None = None,
+) -> Flight:
     model = build_model()
     sim = DroneSim(model, seed=seed, motor_noise_std_n=noise_n)
     ctl = Se3Controller(sim.params, config)
@@ -120,8 +126,9 @@ def test_saturating_manoeuvre_stays_upright_and_in_limits():
     not the controller's envelope, has to cut the demand) drives the rotors into their limits."""
     start = np.array([0.0, 0.0, 1.0])
     ref = step_reference(start, np.array([3.0, 2.0, 1.0]), yaw_rad=math.pi * 0.99)
-    loose = Se3ControllerConfig(max_tilt_rad=math.radians(70.0), max_climb_acc_m_s2=20.0,
-                                max_sink_acc_m_s2=9.0)
+    loose = Se3ControllerConfig(
+        max_tilt_rad=math.radians(70.0), max_climb_acc_m_s2=20.0, max_sink_acc_m_s2=9.0
+    )
     f = fly(ref, start, 6.0, config=loose)
     saturated = np.mean((f.cmd_n <= 1e-9) | (f.cmd_n >= 0.1125 - 1e-9))
     assert saturated >= 0.02  # the test must exercise saturation; measured 0.054

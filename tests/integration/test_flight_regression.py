@@ -37,9 +37,11 @@ CI_TIME_LIMIT_S = 60.0
 def _skip_without_shared_maps(name: str) -> None:
     """Skip a preset whose map lives in the shared maps folder when that file is absent."""
     ref = tomllib.loads(PRESETS[name].read_text()).get("map", {}).get("file", "")
-    if ref.startswith("shared:") and not (shared_maps_dir() / ref[len("shared:"):]).is_file():
-        pytest.skip(f"{name} needs {ref[len('shared:'):]} under the shared maps folder "
-                    f"{shared_maps_dir()} (absent; set CGSIM_SHARED_MAPS)")
+    if ref.startswith("shared:") and not (shared_maps_dir() / ref[len("shared:") :]).is_file():
+        pytest.skip(
+            f"{name} needs {ref[len('shared:') :]} under the shared maps folder "
+            f"{shared_maps_dir()} (absent; set CGSIM_SHARED_MAPS)"
+        )
 
 
 @cache
@@ -135,16 +137,38 @@ def _fly_uncached(world_name: str, planner: str, seed: int) -> EpisodeResult:
 
 def test_fly_command_prints_the_json_summary() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "cgsim.cli", "fly", "dead_end", "--planner", "cn", "--no-log",
-         "--json"],
-        capture_output=True, text=True, timeout=300, check=False,
+        [
+            sys.executable,
+            "-m",
+            "cgsim.cli",
+            "fly",
+            "dead_end",
+            "--planner",
+            "cn",
+            "--no-log",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
     )
     assert out.returncode == 0, out.stderr
     lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stdout  # one JSON line, nothing else on stdout
     summary = json.loads(lines[0])
-    for key in ("planner", "success", "outcome", "path_length_m", "flight_time_s",
-                "explored_area_m2", "spl", "final_dist_to_goal_m", "n_replans", "wall_time_s"):
+    for key in (
+        "planner",
+        "success",
+        "outcome",
+        "path_length_m",
+        "flight_time_s",
+        "explored_area_m2",
+        "spl",
+        "final_dist_to_goal_m",
+        "n_replans",
+        "wall_time_s",
+    ):
         assert key in summary, (key, summary)
     assert summary["planner"] == "cn"
     assert summary["success"] is True and summary["outcome"] == "goal"

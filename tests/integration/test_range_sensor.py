@@ -101,8 +101,9 @@ def test_noise_is_seeded_and_has_the_configured_spread(walls):
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     exact = sensor.scan(data, None)
     rng = np.random.default_rng(0)
-    err = np.concatenate([sensor.scan(data, rng).ranges_m[exact.hit] - exact.ranges_m[exact.hit]
-                          for _ in range(10)])
+    err = np.concatenate(
+        [sensor.scan(data, rng).ranges_m[exact.hit] - exact.ranges_m[exact.hit] for _ in range(10)]
+    )
     assert abs(err.std() / PLANAR_360.noise_std_m - 1.0) < 0.1  # measured ratio ~1.0 (n ~ 2500)
     assert abs(err.mean()) < 0.1 * PLANAR_360.noise_std_m
 
@@ -145,8 +146,14 @@ def test_a_child_body_in_the_obstacle_group_is_refused():
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("n_beams", 0), ("fov_rad", 7.0), ("max_range_m", -1.0), ("noise_std_m", -0.1),
-     ("rate_hz", 0.0), ("mount", "sideways")],
+    [
+        ("n_beams", 0),
+        ("fov_rad", 7.0),
+        ("max_range_m", -1.0),
+        ("noise_std_m", -0.1),
+        ("rate_hz", 0.0),
+        ("mount", "sideways"),
+    ],
 )
 def test_bad_config_values_raise_config_error(field, value):
     with pytest.raises(ConfigError, match=field):
@@ -199,9 +206,14 @@ def test_context_along_a_path_matches_the_true_map(street):
     poses = path_xy[::3]  # ~0.6-0.85 m apart
     for i, xy in enumerate(poses):
         # a flying body tilts: +-8 deg roll/pitch, yaw along the path
-        _set_pose(model, data, [*xy, world.altitude_m], yaw_rad=0.1 * i,
-                  roll_rad=math.radians(8) * math.sin(0.7 * i),
-                  pitch_rad=math.radians(8) * math.cos(0.5 * i))
+        _set_pose(
+            model,
+            data,
+            [*xy, world.altitude_m],
+            yaw_rad=0.1 * i,
+            roll_rad=math.radians(8) * math.sin(0.7 * i),
+            pitch_rad=math.radians(8) * math.cos(0.5 * i),
+        )
         ctx.integrate(sensor.scan(data, rng).to_beams2d())
     assert len(poses) > 40  # measured 69 poses over a 47 m path
     assert ctx.explored_area_m2 > 150.0  # measured 225 m^2 of the 784 m^2 map
@@ -246,5 +258,6 @@ def test_the_long_range_lidar_sees_the_wall_the_standard_one_cannot(walls):
     assert long_range.ranges_m[south] == pytest.approx(6.0, abs=0.05)
     east = int(np.argmin(np.linalg.norm(dirs - [1, 0, 0], axis=1)))
     assert long_range.ranges_m[east] == pytest.approx(standard.ranges_m[east], abs=1e-9)
-    assert SENSOR_PRESETS["planar_360_8m"] == replace(PLANAR_360, name="planar_360_8m",
-                                                      max_range_m=8.0)
+    assert SENSOR_PRESETS["planar_360_8m"] == replace(
+        PLANAR_360, name="planar_360_8m", max_range_m=8.0
+    )

@@ -46,8 +46,10 @@ def _suite_world(name: str):
         return build_world(spec)
     except CgsimError as exc:
         if not shared_maps_dir().is_dir():
-            pytest.skip(f"the real-map suite needs the shared maps folder {shared_maps_dir()} "
-                        "(absent; set CGSIM_SHARED_MAPS)")
+            pytest.skip(
+                f"the real-map suite needs the shared maps folder {shared_maps_dir()} "
+                "(absent; set CGSIM_SHARED_MAPS)"
+            )
         raise exc
 
 

@@ -61,14 +61,38 @@ def test_cli_json_line_for_a_map_file_flight():
     if not path.exists():
         pytest.skip(f"shared maps absent ({path})")
     out = subprocess.run(
-        [sys.executable, "-m", "cgsim.cli", "fly", str(path), "--resolution", "0.4",
-         "--start", "1,1", "--goal", "3,1", "--waypoints", "3,1", "--no-log", "--json"],
-        capture_output=True, text=True, timeout=120, check=True,
+        [
+            sys.executable,
+            "-m",
+            "cgsim.cli",
+            "fly",
+            str(path),
+            "--resolution",
+            "0.4",
+            "--start",
+            "1,1",
+            "--goal",
+            "3,1",
+            "--waypoints",
+            "3,1",
+            "--no-log",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
     )
     lines = out.stdout.strip().splitlines()
     assert len(lines) == 1
     summary = json.loads(lines[0])
-    for key in ("outcome", "path_length_m", "flight_time_s", "explored_area_m2",
-                "min_clearance_m", "wall_time_s"):
+    for key in (
+        "outcome",
+        "path_length_m",
+        "flight_time_s",
+        "explored_area_m2",
+        "min_clearance_m",
+        "wall_time_s",
+    ):
         assert key in summary
     assert summary["outcome"] == "goal"

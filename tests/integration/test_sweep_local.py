@@ -123,9 +123,7 @@ def test_failing_episode_is_recorded_and_sweep_goes_on(study):
     specs = plan_episodes(load_sweep_config(study))
     bad = EpisodeSpec(
         "tiny",
-        WorldSpec(
-            start=(1.0, 1.0), goal=(2.0, 2.0), map=MapSpec(file="missing.map"), name="gone"
-        ),
+        WorldSpec(start=(1.0, 1.0), goal=(2.0, 2.0), map=MapSpec(file="missing.map"), name="gone"),
         "cn",
         0,
         0.0,

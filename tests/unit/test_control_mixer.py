@@ -59,8 +59,14 @@ def test_output_in_limits_and_signs_kept(w):
 
 
 @settings(max_examples=200, deadline=None, derandomize=True)
-@given(st.tuples(st.floats(0.15, 0.30), st.floats(-0.2 * TAU_RP, 0.2 * TAU_RP),
-                 st.floats(-0.2 * TAU_RP, 0.2 * TAU_RP), st.floats(-0.2 * TAU_Y, 0.2 * TAU_Y)))
+@given(
+    st.tuples(
+        st.floats(0.15, 0.30),
+        st.floats(-0.2 * TAU_RP, 0.2 * TAU_RP),
+        st.floats(-0.2 * TAU_RP, 0.2 * TAU_RP),
+        st.floats(-0.2 * TAU_Y, 0.2 * TAU_Y),
+    )
+)
 def test_unsaturated_demands_are_met(w):
     thrust, tx, ty, tz = w
     exact = np.linalg.solve(MIX.allocation, np.array(w))

@@ -20,8 +20,11 @@ WPS = np.array([[0.0, 0.0, 1.0], [2.0, 0.0, 1.0], [2.0, 2.0, 1.5], [0.0, 3.0, 1.
 
 def samples(traj, t):
     s = [traj.sample(float(ti)) for ti in t]
-    return (np.array([x.pos_w for x in s]), np.array([x.vel_w for x in s]),
-            np.array([x.acc_w for x in s]))
+    return (
+        np.array([x.pos_w for x in s]),
+        np.array([x.vel_w for x in s]),
+        np.array([x.acc_w for x in s]),
+    )
 
 
 def test_waypoint_spline_passes_through_waypoints_and_rests_at_ends():
@@ -42,10 +45,14 @@ def test_waypoint_spline_meets_its_limits():
     assert max(v_peak / 1.0, a_peak / 2.0) >= 0.99  # one limit binds (speed: measured 1.000)
 
 
-@pytest.mark.parametrize("make", [
-    lambda: WaypointTrajectory(WPS, max_speed_m_s=1.0),
-    lambda: figure_eight(np.array([1.0, -1.0, 1.2]), half_width_m=1.5, peak_speed_m_s=1.5),
-], ids=["waypoints", "figure_eight"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: WaypointTrajectory(WPS, max_speed_m_s=1.0),
+        lambda: figure_eight(np.array([1.0, -1.0, 1.2]), half_width_m=1.5, peak_speed_m_s=1.5),
+    ],
+    ids=["waypoints", "figure_eight"],
+)
 def test_derivatives_match_finite_differences_and_are_continuous(make):
     traj = make()
     dt = 1e-3

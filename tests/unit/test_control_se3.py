@@ -16,8 +16,9 @@ CTL = Se3Controller(P)
 
 
 def state(pos=(0, 0, 1), quat=(1, 0, 0, 0), vel=(0, 0, 0), angvel=(0, 0, 0)) -> DroneState:
-    return DroneState(np.array(pos, float), np.array(quat, float), np.array(vel, float),
-                      np.array(angvel, float))
+    return DroneState(
+        np.array(pos, float), np.array(quat, float), np.array(vel, float), np.array(angvel, float)
+    )
 
 
 def about(axis: str, angle: float) -> tuple[float, float, float, float]:
@@ -61,8 +62,9 @@ def test_yaw_error_and_yaw_rate_feed_forward():
 
 
 def test_feed_forward_acceleration_raises_thrust():
-    thrust, *_ = CTL.wrench(state(), Setpoint(np.array([0.0, 0.0, 1.0]),
-                                              acc_w=np.array([0.0, 0.0, 2.0])))
+    thrust, *_ = CTL.wrench(
+        state(), Setpoint(np.array([0.0, 0.0, 1.0]), acc_w=np.array([0.0, 0.0, 2.0]))
+    )
     assert thrust == pytest.approx(P.mass_kg * (P.gravity_m_s2 + 2.0), rel=1e-12)
 
 

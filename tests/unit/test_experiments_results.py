@@ -50,8 +50,13 @@ def test_rows_are_strict_json(tmp_path):
 
     path = tmp_path / "r.jsonl"
     with ResultsWriter(path) as w:
-        w.append({"key": "a", "summary": {"shortest_path_m": math.inf, "spl": np.float32(0.5)},
-                  "series": {"n_eff": [1.0, math.nan]}})
+        w.append(
+            {
+                "key": "a",
+                "summary": {"shortest_path_m": math.inf, "spl": np.float32(0.5)},
+                "series": {"n_eff": [1.0, math.nan]},
+            }
+        )
 
     def refuse(name):
         raise ValueError(name)

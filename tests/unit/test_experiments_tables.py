@@ -20,10 +20,21 @@ def _row(
         "key": f"{world}|{planner}|{seed}|ic={ic:g}",
         "status": "ok",
         "outcome": "goal" if success else "timeout",
-        "config": {"world": world, "planner": planner, "seed": seed, "family": family,
-                   "initial_context_fraction": ic},
-        "summary": {"world": world, "planner": planner, "seed": seed, "success": success,
-                    "path_length_m": path, "spl": 0.5 if success else 0.0},
+        "config": {
+            "world": world,
+            "planner": planner,
+            "seed": seed,
+            "family": family,
+            "initial_context_fraction": ic,
+        },
+        "summary": {
+            "world": world,
+            "planner": planner,
+            "seed": seed,
+            "success": success,
+            "path_length_m": path,
+            "spl": 0.5 if success else 0.0,
+        },
     }
 
 
@@ -61,8 +72,10 @@ def test_paired_table_pairs_by_revealed_fraction_and_groups_by_family_or_fractio
     rows = []
     for ic, (cn, cg) in [(0.0, (30.0, 27.0)), (0.4, (25.0, 25.0))]:
         for world in ("dead_end", "dead_end_deep"):
-            rows += [_row(world, "cn", 0, True, cn, "dead_end", ic),
-                     _row(world, "cg", 0, True, cg, "dead_end", ic)]
+            rows += [
+                _row(world, "cn", 0, True, cn, "dead_end", ic),
+                _row(world, "cg", 0, True, cg, "dead_end", ic),
+            ]
     by_ic = paired_table(rows, by="revealed").splitlines()[2:]
     assert [line.split("|")[1].strip() for line in by_ic] == ["0 %", "40 %"]
     assert "| 2 | 2/2 | 2/2 | 30.0 | 27.0 | -3.00 [" in by_ic[0]
@@ -72,8 +85,11 @@ def test_paired_table_pairs_by_revealed_fraction_and_groups_by_family_or_fractio
 
 
 def test_paired_table_compares_any_planner_of_the_sweep_with_cn():
-    rows = [_row("dead_end", "cn", 0, True, 30.0), _row("dead_end", "cg", 0, True, 29.0),
-            _row("dead_end", "cg_truth_r2", 0, True, 24.0)]
+    rows = [
+        _row("dead_end", "cn", 0, True, 30.0),
+        _row("dead_end", "cg", 0, True, 29.0),
+        _row("dead_end", "cg_truth_r2", 0, True, 24.0),
+    ]
     header, _, line = paired_table(rows, planner="cg_truth_r2").splitlines()
     assert "| cg_truth_r2 path (m) |" in header and "| cg_truth_r2 - cn path, paired" in header
     assert "| 30.0 | 24.0 | -6.00 [" in line

@@ -101,8 +101,10 @@ def test_per_beam_origins_and_copy():
 
 @settings(max_examples=150, deadline=None)
 @given(
-    ox=st.floats(0.0, 40.0), oy=st.floats(0.0, 40.0),
-    angle=st.floats(-np.pi, np.pi), length=st.floats(0.01, 25.0),
+    ox=st.floats(0.0, 40.0),
+    oy=st.floats(0.0, 40.0),
+    angle=st.floats(-np.pi, np.pi),
+    length=st.floats(0.01, 25.0),
 )
 def test_traversal_is_4_connected_and_covers_dense_samples(ox, oy, angle, length):
     # off the lattice, so a beam through an exact cell corner (a diagonal step) is measure-zero

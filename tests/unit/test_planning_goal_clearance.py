@@ -31,9 +31,18 @@ def _hover_returns(points: np.ndarray, goal: np.ndarray, pm: PlanningMap) -> np.
     n, h = len(points), 10
     pos = np.repeat(points[:, None, :], h, axis=1)
     return trajectory_returns(
-        pos, np.zeros((n, h, 2)), np.repeat(goal[None], h, axis=0), points[0], np.zeros(2), goal,
-        np.zeros(h, bool), EvaluationMap.from_planning_map(pm), RewardConfig(),
-        drone_radius_m=0.1, speed_max_m_s=1.0, dt_s=0.1,
+        pos,
+        np.zeros((n, h, 2)),
+        np.repeat(goal[None], h, axis=0),
+        points[0],
+        np.zeros(2),
+        goal,
+        np.zeros(h, bool),
+        EvaluationMap.from_planning_map(pm),
+        RewardConfig(),
+        drone_radius_m=0.1,
+        speed_max_m_s=1.0,
+        dt_s=0.1,
     )
 
 
@@ -73,8 +82,9 @@ def test_short_final_approach_is_a_straight_span_without_a_hook():
 
 
 def _state(xy) -> DroneState:
-    return DroneState(np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3),
-                      np.zeros(3))
+    return DroneState(
+        np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)
+    )
 
 
 class _PredictedWallProvider:

@@ -151,8 +151,11 @@ def test_capping_the_obstacle_field_leaves_a_flight_unchanged(monkeypatch) -> No
 
     def summary() -> dict:
         result, _ = fly(FlightRequest(world="dead_end", planner="cn", seed=2, log_path=""))
-        return {k: v for k, v in result.summary().items() if k not in ("wall_time_s",
-                                                                        "real_time_factor")}
+        return {
+            k: v
+            for k, v in result.summary().items()
+            if k not in ("wall_time_s", "real_time_factor")
+        }
 
     capped = summary()
     real_init = FieldCache.__init__

@@ -29,8 +29,9 @@ START, GOAL = (2.0, 2.0), (8.0, 2.0)
 
 
 def _state(xy) -> DroneState:
-    return DroneState(np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3),
-                      np.zeros(3))
+    return DroneState(
+        np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)
+    )
 
 
 class _Maps:
@@ -50,8 +51,9 @@ class _Maps:
         return pm
 
 
-def _map(predicted_wall: bool, certain_block: bool = False, wall_reliability: float = 0.3
-         ) -> PlanningMap:
+def _map(
+    predicted_wall: bool, certain_block: bool = False, wall_reliability: float = 0.3
+) -> PlanningMap:
     """A wall at x 4.8-5.2 m from the south edge to y = 9.4 m between start and goal, predicted
     (reliability 0.3); optionally a certain block on the straight line (x 4.8-5.2, y 1.5-2.5)."""
     occ = np.zeros(SHAPE, np.float32)
@@ -174,8 +176,9 @@ def test_every_search_grid_has_the_map_edge_for_a_wall_as_the_belief_grid():
     fields = FieldCache()
     pm = PlanningMap(occ.astype(np.float32), np.ones(SHAPE, np.float32), RES, (0.0, 0.0), "t")
     _, edge_m, _ = fields.obstacle_fields(pm, cfg.rrt.occupied_threshold)
-    belief = with_start_carved(fields.inflated(occ, edge_m, frame, inflation, goal), frame,
-                               inflation, start)
+    belief = with_start_carved(
+        fields.inflated(occ, edge_m, frame, inflation, goal), frame, inflation, start
+    )
     assert np.array_equal(free.valid, belief.valid)
     assert not free.valid[96:, 48:52].any()  # the gap along the edge is closed
     # the look rule's measure: a path along the edge is blocked from its first point

@@ -95,11 +95,13 @@ def _zigzag_corridor() -> np.ndarray:
     """Walls everywhere but a 0.8 m corridor: east along y = 1, a 45-degree leg north-west, then
     north (the shape of the ``corridor_diagonal`` preset, on this test's 10 m grid)."""
     free = np.zeros((100, 100), bool)
-    centre = np.concatenate([
-        np.stack([np.linspace(1.0, 7.0, 120), np.full(120, 1.0)], axis=1),
-        np.stack([np.linspace(7.0, 2.0, 140), np.linspace(1.0, 6.0, 140)], axis=1),
-        np.stack([np.full(80, 2.0), np.linspace(6.0, 9.0, 80)], axis=1),
-    ])
+    centre = np.concatenate(
+        [
+            np.stack([np.linspace(1.0, 7.0, 120), np.full(120, 1.0)], axis=1),
+            np.stack([np.linspace(7.0, 2.0, 140), np.linspace(1.0, 6.0, 140)], axis=1),
+            np.stack([np.full(80, 2.0), np.linspace(6.0, 9.0, 80)], axis=1),
+        ]
+    )
     iy, ix = np.mgrid[0:100, 0:100]
     cx, cy = (ix + 0.5) * RES, (iy + 0.5) * RES
     for x, y in centre:
@@ -128,8 +130,9 @@ def test_grid_search_finds_the_narrow_corridor_rrt_star_misses():
 
 
 def test_grid_search_reports_a_goal_that_is_not_connected():
-    grid = GridPlanner(_wall_map(gap=False), FRAME, 0.25, np.array([1.0, 1.0]),
-                       np.array([9.0, 1.0]))
+    grid = GridPlanner(
+        _wall_map(gap=False), FRAME, 0.25, np.array([1.0, 1.0]), np.array([9.0, 1.0])
+    )
     assert grid.grid_path() is None
     assert grid.plan(0.05, 3.0, 0.1, iterations=100).method == "fallback"
 

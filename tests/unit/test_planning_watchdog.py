@@ -14,8 +14,9 @@ from cgsim.world.spec import World
 
 
 def _state(xy) -> DroneState:
-    return DroneState(np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3),
-                      np.zeros(3))
+    return DroneState(
+        np.array([xy[0], xy[1], 1.0]), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)
+    )
 
 
 def test_fires_after_the_stall_time_and_escalates_in_order():
@@ -54,8 +55,7 @@ def _corridor_world() -> World:
     occ[[0, -1], :] = True
     occ[:, [0, -1]] = True
     occ[20:40, 40:60] = True  # a block between start and goal
-    return World("watchdog_box", OccupancyMap(occ, 0.1), (1.0, 3.0), (9.0, 3.0),
-                 time_limit_s=60.0)
+    return World("watchdog_box", OccupancyMap(occ, 0.1), (1.0, 3.0), (9.0, 3.0), time_limit_s=60.0)
 
 
 def test_guidance_acts_on_a_stall_and_says_what_it_does():

@@ -153,8 +153,9 @@ def test_scores_by_distance_from_the_context_partition_the_unseen_cells(worlds):
     result = probe_world(truth, world, FAST)
     bands = result["by_reach_m"]
     assert list(bands) == ["0-1", "1-2", "2-3", "3-4", ">4"]
-    assert sum(b["unseen_wall_cells"] for b in bands.values()) == (
-        result["pooled"]["unseen_wall_cells"]
+    assert (
+        sum(b["unseen_wall_cells"] for b in bands.values())
+        == (result["pooled"]["unseen_wall_cells"])
     )
     assert all(b["predictions"] == result["pooled"]["predictions"] for b in bands.values())
     for band in bands.values():

@@ -11,7 +11,13 @@ from cgsim.errors import MapFormatError
 from cgsim.world.grid import OccupancyMap
 
 _UNREADABLE: tuple[type[Exception], ...] = (
-    ValueError, TypeError, OSError, EOFError, SyntaxError, RecursionError, tokenize.TokenError
+    ValueError,
+    TypeError,
+    OSError,
+    EOFError,
+    SyntaxError,
+    RecursionError,
+    tokenize.TokenError,
 )
 """What ``np.load`` raises for a damaged file: a damaged header reaches numpy's parser of Python
 literals (SyntaxError, TokenError, RecursionError), or a TypeError when the header's keys are not
