@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from cgsim.experiments.config import SweepConfig
     from cgsim.experiments.runner import SweepSummary
     from cgsim.record.flight_log import FlightLog
-    from cgsim.run.episode import EpisodeResult
+    from cgsim.run.results import EpisodeResult
     from cgsim.world.spec import World
 
 XY = tuple[float, float]

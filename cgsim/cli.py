@@ -24,6 +24,8 @@ COMMAND_MODULES = (
     "predictor",
     "sweep",
     "report",
+    "table",
+    "suite",
     "check",
     "bench",
 )

@@ -1,17 +1,28 @@
-"""Where the package's data and the user's output live (one place, not strings scattered around).
+"""Where the package's data and the user's output live, and how a config's name for them resolves.
 
-The package's own data (world presets, planner presets, the Crazyflie model, the predictor's
-weights) is found inside the package, ``cgsim/data/``: in a checkout those are links to the
-top-level ``worlds/``, ``planners/`` and ``models/`` folders (the source of truth); a wheel carries
-copies, so an installed cgsim works from any folder. User output goes under the current directory.
+The package's own data (world presets, planner presets, studies, the Crazyflie model, the
+predictor's weights) is found inside the package with ``importlib.resources``: ``cgsim/data/``
+holds, in a checkout, links to the top-level ``worlds/``, ``planners/`` and ``models/`` folders
+(the source of truth); a wheel carries copies, so an installed cgsim works from any folder. User
+output goes under the current directory.
+
+A preset, planner or study is named by a :class:`PresetFolder` reference, resolved one way for all
+three (:meth:`PresetFolder.resolve`): a reference that ends in ``.toml`` or holds a path separator
+is a file path; otherwise it is the name of a packaged file (its stem), else an existing file
+without the suffix, else a ConfigError listing the names.
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+from cgsim.errors import ConfigError
+
+PACKAGE_DIR = Path(str(resources.files("cgsim"))).resolve()
+"""The installed package (a folder: cgsim is not run from a zip)."""
 DATA_DIR = PACKAGE_DIR / "data"
 
 MODELS_DIR = DATA_DIR / "models"
@@ -21,6 +32,7 @@ CRAZYFLIE_SCENE_XML = CRAZYFLIE_DIR / "scene.xml"
 PREDICTOR_DIR = MODELS_DIR / "predictor"
 WORLDS_DIR = DATA_DIR / "worlds"
 PLANNERS_DIR = DATA_DIR / "planners"
+STUDIES_DIR = PACKAGE_DIR / "experiments" / "studies"
 
 PROJECT_DIR = PACKAGE_DIR.parent
 """The checkout (only meaningful when running from one; an installed package has none)."""
@@ -38,3 +50,54 @@ def shared_maps_dir() -> Path:
     """The real benchmark maps beside the project (override with CGSIM_SHARED_MAPS)."""
     env = os.environ.get("CGSIM_SHARED_MAPS")
     return Path(env) if env else PROJECT_DIR.parent / "shared" / "data" / "maps"
+
+
+# --- names or paths ----------------------------------------------------------------------------
+def is_path_reference(reference: str | Path) -> bool:
+    """Whether a config's reference is a file path (ends in ``.toml`` or holds a separator)
+    rather than the name of a packaged file."""
+    text = str(reference)
+    return text.endswith(".toml") or "/" in text or "\\" in text
+
+
+@dataclass(frozen=True)
+class PresetFolder:
+    """A folder of packaged TOML files that configs and the command line name by file stem."""
+
+    what: str
+    """What one file is, in messages ("world preset")."""
+    folder: Path
+
+    def files(self) -> list[Path]:
+        """The packaged files, sorted by name."""
+        return sorted(self.folder.glob("*.toml"))
+
+    def names(self) -> list[str]:
+        """The names configs may use (the files' stems), sorted."""
+        return sorted(p.stem for p in self.files())
+
+    def resolve(self, reference: str | Path, relative_to: Path | None = None) -> Path:
+        """The file a reference names: a path as given (a relative one beside ``relative_to``
+        first, when a file is there), a packaged file by name, or an existing file without the
+        ``.toml`` suffix; anything else raises ConfigError listing the names."""
+        text = str(reference)
+        if is_path_reference(text):
+            path = Path(text)
+            if relative_to is not None and not path.is_absolute():
+                beside = relative_to / path
+                if beside.exists():
+                    return beside
+            return path
+        packaged = self.folder / f"{text}.toml"
+        if text and packaged.is_file():
+            return packaged
+        if text and Path(text).is_file():
+            return Path(text)
+        raise ConfigError(
+            f"unknown {self.what} {text!r}; known: {self.names()} (or give a .toml path)"
+        )
+
+
+WORLD_PRESETS = PresetFolder("world preset", WORLDS_DIR)
+PLANNER_PRESETS = PresetFolder("planner preset", PLANNERS_DIR)
+STUDIES = PresetFolder("study", STUDIES_DIR)

@@ -39,9 +39,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from cgsim.experiments.check import CheckRequest, run_check, update_baseline
-    from cgsim.experiments.check_config import parse_tolerance_option
-    from cgsim.experiments.check_output import format_text, write_junit
+    from cgsim.experiments.check import (
+        CheckRequest,
+        format_text,
+        parse_tolerance_option,
+        run_check,
+        update_baseline,
+        write_junit,
+    )
 
     request = CheckRequest(
         study=args.study,

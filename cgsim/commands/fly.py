@@ -10,7 +10,7 @@ import numpy as np
 
 from cgsim import strict_json
 from cgsim.errors import ConfigError
-from cgsim.paths import PLANNERS_DIR
+from cgsim.paths import PLANNER_PRESETS
 
 WORLD_HELP = (
     "world preset name (see `cgsim worlds`), world TOML, or map file "
@@ -23,7 +23,7 @@ SENSORS = ("multiranger", "planar_360", "planar_360_6m", "planar_360_8m")
 
 def planner_presets() -> list[str]:
     """The shipped planner presets, by name (the TOML files of the package's planners folder)."""
-    return sorted(p.stem for p in PLANNERS_DIR.glob("*.toml"))
+    return PLANNER_PRESETS.names()
 
 
 def parse_xy(text: str | None, label: str) -> tuple[float, float] | None:

@@ -1,14 +1,33 @@
-"""`cgsim report RESULTS`: Markdown tables with 95 % intervals and figures of a sweep."""
+"""`cgsim report RESULTS`: a Markdown report with 95 % intervals and figures of a sweep;
+`cgsim report --tables RESULTS... [--out FILE]`: the results page, tables only."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+
+from cgsim.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="Markdown report and figures from a sweep's results JSONL")
-    p.add_argument("results", help="results JSONL written by cgsim sweep")
-    p.add_argument("--out", help="output folder (default <results stem>_report/ beside it)")
+    p = sub.add_parser(
+        "report",
+        help="Markdown report and figures from a sweep's results JSONL, or (--tables) the "
+        "results page of several",
+    )
+    p.add_argument("results", nargs="?", help="results JSONL written by cgsim sweep")
+    p.add_argument(
+        "--tables",
+        nargs="+",
+        metavar="RESULTS",
+        help="write the results page instead: per results file, a table per planner and the "
+        "paired tables against cn (regenerates docs/results.md)",
+    )
+    p.add_argument(
+        "--out",
+        help="output folder (default <results stem>_report/ beside it); with --tables the "
+        "Markdown file (default: print it)",
+    )
     p.add_argument(
         "--bootstrap",
         action="store_true",
@@ -28,14 +47,42 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.tables is not None:
+        return _tables(args)
+    if args.results is None:
+        raise ConfigError("give a results file (cgsim report RESULTS) or --tables RESULTS...")
     from cgsim.experiments.report import ReportConfig, parse_formats, write_report
+    from cgsim.experiments.stats import MeanMethod
 
     config = ReportConfig(
-        mean_method="bootstrap" if args.bootstrap else "t",
+        mean_method=MeanMethod.BOOTSTRAP if args.bootstrap else MeanMethod.T,
         path_maps=args.path_maps,
         formats=parse_formats(args.format),
         dpi=args.dpi,
     )
     path = write_report(args.results, args.out, config)
     print(path)
+    return 0
+
+
+def _tables(args: argparse.Namespace) -> int:
+    if args.results is not None:
+        raise ConfigError(
+            f"RESULTS {args.results!r} and --tables contradict: name every file after --tables"
+        )
+    figure_options = (
+        ("--bootstrap", args.bootstrap),
+        ("--path-maps", args.path_maps != 4),
+        ("--format", args.format != "png,svg"),
+        ("--dpi", args.dpi != 200),
+    )
+    for flag, given in figure_options:
+        if given:
+            raise ConfigError(f"{flag} and --tables contradict: the results page has no figures")
+    from cgsim.experiments.results_page import results_page, write_results_page
+
+    if args.out is None:
+        sys.stdout.write(results_page(args.tables))
+    else:
+        print(write_results_page(args.tables, args.out))
     return 0

@@ -1,4 +1,5 @@
-"""cgsim.experiments: the paper's studies as sweeps (process pool or Ray), reports and plots.
+"""cgsim.experiments: the paper's studies as sweeps (process pool or Ray), reports, tables and
+plots; :mod:`cgsim.experiments.check` compares a sweep's outcomes with a baseline.
 
 Names are imported lazily so a spawned sweep worker can pin its compute threads before numpy or
 torch load (see :mod:`cgsim.experiments.worker`).
@@ -23,6 +24,7 @@ _EXPORTS = {
     "aggregate": "aggregate",
     "write_report": "report",
     "ReportConfig": "report",
+    "write_results_page": "results_page",
     "wilson_interval": "stats",
     "mean_interval": "stats",
 }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -9,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from cgsim.errors import ConfigError
-from cgsim.experiments.stats import Estimate, mean_interval, wilson_interval
+from cgsim.experiments.stats import EMPTY, Estimate, MeanMethod, mean_interval, wilson_interval
 
 PLANNER_ORDER = ("ci", "cn", "cg", "oracle")
 UNREACHABLE = "unreachable"
@@ -17,7 +18,31 @@ UNREACHABLE = "unreachable"
 so it is counted apart and enters no rate or mean (``cgsim.run.episode.Outcome``)."""
 
 
+METRIC_RANGE: dict[str, tuple[float, float]] = {
+    "success": (0.0, 1.0),
+    "collision": (0.0, 1.0),
+    "path_length_m": (0.0, math.inf),
+    "spl": (0.0, 1.0),
+    "flight_time_s": (0.0, math.inf),
+    "n_eff_final": (-math.inf, math.inf),
+    "m_acc_final": (0.0, 1.0),
+}
+"""The values each group statistic can take; the intervals tables show are clipped to them."""
+
 _NUMERIC_SUMMARY = ("spl", "path_length_m")
+_OPTIONAL_SUMMARY = ("flight_time_s",)
+"""Checked where a row has it (rows of older sweeps may not)."""
+
+
+def clipped(estimate: Estimate, metric: str) -> Estimate:
+    """``estimate`` with its interval clipped to ``metric``'s range (NaN stays NaN): a t interval
+    of values piled against a bound (an SPL near 1) would reach past it."""
+    lo, hi = METRIC_RANGE.get(metric, (-math.inf, math.inf))
+    if estimate.n == 0:
+        return estimate
+    return dataclasses.replace(
+        estimate, low=min(max(estimate.low, lo), hi), high=max(min(estimate.high, hi), lo)
+    )
 
 
 def check_report_rows(rows: list[dict[str, Any]], source: str) -> None:
@@ -46,7 +71,7 @@ def check_report_rows(rows: list[dict[str, Any]], source: str) -> None:
         summary = row.get("summary")
         if not isinstance(summary, dict):
             raise ConfigError(f"{where}: field 'summary' = {summary!r}: must be a table")
-        for name in _NUMERIC_SUMMARY:
+        for name in (*_NUMERIC_SUMMARY, *(n for n in _OPTIONAL_SUMMARY if n in summary)):
             value = summary.get(name, "missing")
             if value is not None and (
                 isinstance(value, bool) or not isinstance(value, int | float)
@@ -72,6 +97,12 @@ def row_planner(row: dict[str, Any]) -> str:
 
 def row_context(row: dict[str, Any]) -> float:
     return float(row.get("config", {}).get("initial_context_fraction", 0.0))
+
+
+def _summary_value(row: dict[str, Any], name: str) -> float:
+    """A summary metric; NaN when the row has none (it then enters no mean)."""
+    value = (row.get("summary") or {}).get(name)
+    return math.nan if value is None else float(value)
 
 
 def final_value(row: dict[str, Any], series: str) -> float:
@@ -101,6 +132,8 @@ class GroupStats:
     """Map accuracy on unobserved cells at the end (predictor planners only)."""
     n_unreachable: int = 0
     """Episodes not flown because the goal was unreachable on the true map."""
+    flight_time_s: Estimate = EMPTY
+    """Over successful episodes only (as the path length)."""
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -111,7 +144,10 @@ class GroupStats:
             "n_errors": self.n_errors,
             "n_unreachable": self.n_unreachable,
         }
-        for name in ("success", "collision", "path_length_m", "spl", "n_eff_final", "m_acc_final"):
+        for name in (
+            "success", "collision", "path_length_m", "spl", "flight_time_s", "n_eff_final",
+            "m_acc_final",
+        ):  # fmt: skip
             out[name] = getattr(self, name).to_dict()
         return out
 
@@ -126,7 +162,7 @@ def group_rows(rows: list[dict[str, Any]]) -> dict[tuple[str, float, str], list[
 
 
 def aggregate(
-    rows: list[dict[str, Any]], confidence: float = 0.95, mean_method: str = "t"
+    rows: list[dict[str, Any]], confidence: float = 0.95, mean_method: str = MeanMethod.T
 ) -> list[GroupStats]:
     """One GroupStats per (family, initial context, planner), in report order."""
     out = []
@@ -153,6 +189,7 @@ def aggregate(
                 n_eff_final=mean([final_value(r, "n_eff") for r in flown]),
                 m_acc_final=mean([final_value(r, "m_acc_unobserved") for r in flown]),
                 n_unreachable=len(ok) - len(flown),
+                flight_time_s=mean([_summary_value(r, "flight_time_s") for r in successes]),
             )
         )
     return out

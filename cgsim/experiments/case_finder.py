@@ -13,7 +13,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
-from cgsim.planning.grid_search import grid_graph
+from cgsim.grid.search import grid_graph
 
 EIGHT_CONNECTED_EXCESS = 1.0824
 

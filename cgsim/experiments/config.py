@@ -3,40 +3,49 @@
 A study is the grid worlds x planners x seeds x initial-context fractions. Its ``[[worlds]]``
 entries are world specs (:class:`~cgsim.world.schema.WorldSpec`, the schema of ``worlds/*.toml``),
 or references to presets by name, glob or TOML path that may override ``name``, ``family``,
-``description`` and ``time_limit_s``. Every world is resolved to its spec here; whether a planner
-exists, and whether each world builds, is checked at plan time (:mod:`cgsim.experiments.episodes`).
+``description`` and ``time_limit_s``. The file is read by the package's one table reader
+(:func:`cgsim.tables.from_table`, into :class:`StudyTable`) and every world is resolved to its
+spec here; whether a planner exists, and whether each world builds, is checked at plan time
+(:mod:`cgsim.experiments.episodes`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from cgsim.errors import ConfigError
+from cgsim.paths import STUDIES
 from cgsim.tables import from_table, read_toml, setting
 from cgsim.world.presets import match_presets, preset_names, world_spec
 from cgsim.world.schema import WorldSpec, spec_from_table
 
-STUDIES_PACKAGE = "cgsim.experiments.studies"
-
-STUDY_KEYS = {
-    "name",
-    "description",
-    "planners",
-    "seeds",
-    "initial_context",
-    "sensor",
-    "logs",
-    "worlds",
-    "time_limit_s",
-    "check",  # the tolerances of `cgsim check` (read by cgsim.experiments.check_config)
-}
-GLOB_CHARS = "*?["
 MAX_SEEDS = 10_000
 """The most seeds a study may ask for (a bigger grid is a typo, not a study)."""
+GLOB_CHARS = "*?["
+
+
+@dataclass(frozen=True)
+class StudyTable:
+    """The top level of a study TOML as written (:func:`parse_sweep_config` expands it)."""
+
+    worlds: list[dict[str, Any]]
+    """``[[worlds]]``: world specs, or preset entries (:class:`PresetEntry`)."""
+    planners: list[str] | str
+    name: str | None = None
+    """Default: the file's stem."""
+    description: str = ""
+    seeds: int | list[int] = 1
+    """A count (``5``: seeds 0..4) or the seeds themselves."""
+    initial_context: float | list[float] = field(default_factory=lambda: [0.0])
+    """Fractions of the map revealed before take-off (0.2 = 20 %)."""
+    sensor: str = "planar_360"
+    logs: bool = False
+    time_limit_s: float | None = setting(None, gt=0)
+    check: dict[str, Any] = field(default_factory=dict)
+    """The tolerances of ``cgsim check`` (read by :mod:`cgsim.experiments.check.config`)."""
 
 
 @dataclass(frozen=True)
@@ -77,24 +86,12 @@ class SweepConfig:
 
 def list_studies() -> list[str]:
     """Names of the studies shipped as package data."""
-    root = resources.files(STUDIES_PACKAGE)
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    return STUDIES.names()
 
 
 def study_path(name_or_path: str | Path) -> Path:
     """A study file path from a shipped study name or a path to a TOML file."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ConfigError(f"{path}: study file not found")
-        return path
-    candidate = Path(str(resources.files(STUDIES_PACKAGE).joinpath(f"{name_or_path}.toml")))
-    if not candidate.is_file():
-        raise ConfigError(
-            f"unknown study {str(name_or_path)!r}: not a file and not a shipped study "
-            f"(shipped: {', '.join(list_studies())})"
-        )
-    return candidate
+    return STUDIES.resolve(name_or_path)
 
 
 def load_sweep_config(name_or_path: str | Path) -> SweepConfig:
@@ -105,30 +102,22 @@ def load_sweep_config(name_or_path: str | Path) -> SweepConfig:
 
 def parse_sweep_config(data: dict[str, Any], source: str) -> SweepConfig:
     """Build a SweepConfig from TOML data; ``source`` names the file in error messages."""
-    _no_unknown(data, STUDY_KEYS, source, "")
-    name = _typed(data, "name", str, source, "", default=Path(source).stem)
-    worlds_raw = data.get("worlds")
-    if not isinstance(worlds_raw, list) or not all(isinstance(w, dict) for w in worlds_raw):
-        raise ConfigError(
-            f"{source}: field 'worlds' must be an array of tables ([[worlds]]), "
-            f"got {type(worlds_raw).__name__}"
-        )
-    time_limit_s = _positive(data, "time_limit_s", source, "")
-    worlds = _parse_worlds(worlds_raw, source, time_limit_s)
-    planners = _str_list(data, "planners", source)
-    seeds = _seeds(data.get("seeds", 1), source)
-    fractions = _fractions(data.get("initial_context", [0.0]), source)
+    table = from_table(StudyTable, data, source)
+    worlds = _parse_worlds(table.worlds, source, table.time_limit_s)
+    planners = _planners(table.planners, source)
+    seeds = _seeds(table.seeds, source)
+    fractions = _fractions(table.initial_context, source)
     config = SweepConfig(
-        name=name,
+        name=table.name if table.name is not None else Path(source).stem,
         source=source,
         worlds=worlds,
         planners=planners,
         seeds=seeds,
         initial_context=fractions,
-        sensor=_typed(data, "sensor", str, source, "", default="planar_360"),
-        logs=_typed(data, "logs", bool, source, "", default=False),
-        time_limit_s=time_limit_s,
-        description=_typed(data, "description", str, source, "", default=""),
+        sensor=table.sensor,
+        logs=table.logs,
+        time_limit_s=table.time_limit_s,
+        description=table.description,
     )
     for label, grid in (
         ("worlds", worlds),
@@ -192,17 +181,12 @@ def _preset_entry(raw: dict[str, Any], source: str, where: str) -> tuple[list[Wo
                 f"{source}: {where}.preset: pattern {entry.preset!r} matches no world preset "
                 f"(known: {', '.join(preset_names())})"
             )
-        refs: list[str | Path] = list(names)
     else:
-        ref: str | Path = entry.preset
-        if entry.preset.endswith(".toml") and not Path(entry.preset).is_absolute():
-            beside = Path(source).parent / entry.preset
-            ref = beside if beside.exists() else Path(entry.preset)
-        refs = [ref]
+        names = [entry.preset]  # a preset name or a world TOML (beside the study first)
     specs = []
-    for ref in refs:
+    for ref in names:
         try:
-            spec = world_spec(ref)
+            spec = world_spec(ref, relative_to=Path(source).parent)
         except ConfigError as exc:
             raise ConfigError(f"{source}: {where}.preset: {exc}") from None
         changes = {
@@ -214,61 +198,23 @@ def _preset_entry(raw: dict[str, Any], source: str, where: str) -> tuple[list[Wo
     return specs, globbed
 
 
-# --- field helpers --------------------------------------------------------------------------------
-def _label(where: str, key: str) -> str:
-    return f"{where}.{key}" if where else key
+# --- the grid's axes ------------------------------------------------------------------------------
+def _planners(value: list[str] | str, source: str) -> list[str]:
+    names = [value] if isinstance(value, str) else value
+    if not all(names):
+        raise ConfigError(f"{source}: field 'planners' must be a list of names, got {value!r}")
+    return list(dict.fromkeys(names))
 
 
-def _no_unknown(raw: dict[str, Any], known: set[str], source: str, where: str) -> None:
-    unknown = sorted(set(raw) - known)
-    if unknown:
-        place = f" in {where}" if where else ""
-        raise ConfigError(f"{source}: unknown field(s){place} {unknown}; known: {sorted(known)}")
-
-
-def _typed(raw: dict[str, Any], key: str, kind: type, source: str, where: str, default: Any = None):
-    if key not in raw:
-        return default
-    value = raw[key]
-    ok = isinstance(value, kind) and (kind is bool or not isinstance(value, bool))
-    if not ok:
-        raise ConfigError(
-            f"{source}: field {_label(where, key)!r} must be {kind.__name__}, got {value!r}"
-        )
-    return value
-
-
-def _positive(raw: dict[str, Any], key: str, source: str, where: str) -> float | None:
-    if key not in raw:
-        return None
-    value = raw[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise ConfigError(
-            f"{source}: field {_label(where, key)!r} must be a number > 0, got {value!r}"
-        )
-    return float(value)
-
-
-def _str_list(data: dict[str, Any], key: str, source: str) -> list[str]:
-    value = data.get(key)
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
-        raise ConfigError(f"{source}: field {key!r} must be a list of names, got {value!r}")
-    return list(dict.fromkeys(value))
-
-
-def _seeds(value: Any, source: str) -> list[int]:
+def _seeds(value: int | list[int], source: str) -> list[int]:
     """``seeds = 5`` means seeds 0..4; a list gives them explicitly."""
-    if isinstance(value, int) and not isinstance(value, bool):
+    if isinstance(value, int):
         if not 0 <= value <= MAX_SEEDS:
             raise ConfigError(
                 f"{source}: field 'seeds' = {value}: must be a count in [0, {MAX_SEEDS}] or a list"
             )
         return list(range(value))
-    if not isinstance(value, list) or not all(
-        isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value
-    ):
+    if not all(v >= 0 for v in value):
         raise ConfigError(
             f"{source}: field 'seeds' must be a count or a list of integers >= 0, got {value!r}"
         )
@@ -277,14 +223,11 @@ def _seeds(value: Any, source: str) -> list[int]:
     return list(dict.fromkeys(value))
 
 
-def _fractions(value: Any, source: str) -> list[float]:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        value = [value]
-    if not isinstance(value, list) or not all(
-        isinstance(v, int | float) and not isinstance(v, bool) and 0 <= v <= 1 for v in value
-    ):
+def _fractions(value: float | list[float], source: str) -> list[float]:
+    values = [value] if isinstance(value, float) else value
+    if not all(0 <= v <= 1 for v in values):
         raise ConfigError(
             f"{source}: field 'initial_context' must be fractions in [0, 1] "
             f"(0.2 = 20 % revealed), got {value!r}"
         )
-    return list(dict.fromkeys(float(v) for v in value))
+    return list(dict.fromkeys(values))

@@ -3,13 +3,12 @@
 A courtyard cell is a reachable free cell that sees walls within ``reach_m`` in most directions,
 with the open directions forming one arc (the mouth). The start is placed outside the mouth, the
 goal behind the back wall, so the straight line start -> goal runs into the U and the real path
-must go round it. Run ``python -m cgsim.experiments.courtyards MAP`` to print TOML entries (the
-map is read with the world loaders at its family's scale, :mod:`cgsim.world.scales`).
+must go round it. ``cgsim suite courtyards MAP`` prints TOML entries (the map is read with the
+world loaders at its family's scale, :mod:`cgsim.world.scales`).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import dataclass
 
@@ -283,22 +282,11 @@ def _route_m(
     return shortest_path_length_m(grid, pts[0] + shift, pts[1] + shift, s.path_clearance_m)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description="print sweep world entries for U-shaped courtyards")
-    p.add_argument("map", help='map file, or "shared:movingai/Berlin_0_1024.map"')
-    p.add_argument(
-        "--resolution",
-        type=float,
-        help="metres per cell (default: the map family's scale, Berlin 0.1; world/scales.py)",
-    )
-    p.add_argument("--limit", type=int, default=10)
-    p.add_argument("--prefix", default="berlin_court")
-    args = p.parse_args(argv)
-    world_map = read_map(MapSpec(file=args.map, resolution_m=args.resolution))
-    for i, court in enumerate(find_courtyards_multi(world_map, limit=args.limit)):
-        print(court.toml(f"{args.prefix}_{i}", args.map, args.resolution))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def courtyard_entries(
+    map_ref: str, resolution_m: float | None = None, limit: int = 10, prefix: str = "berlin_court"
+) -> list[str]:
+    """The ``[[worlds]]`` entries (TOML text) of the courtyards found in the map ``map_ref`` (a
+    file or ``"shared:..."``), named ``<prefix>_<i>``; ``resolution_m`` None: the family's scale."""
+    world_map = read_map(MapSpec(file=map_ref, resolution_m=resolution_m))
+    courts = find_courtyards_multi(world_map, limit=limit)
+    return [court.toml(f"{prefix}_{i}", map_ref, resolution_m) for i, court in enumerate(courts)]

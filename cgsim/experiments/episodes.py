@@ -15,7 +15,7 @@ from typing import Any
 
 from cgsim.errors import CgsimError, ConfigError, WorldError
 from cgsim.experiments.config import SweepConfig
-from cgsim.planning import list_planner_presets, load_planner_config
+from cgsim.planning import load_planner_config
 from cgsim.planning.providers import make_provider
 from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
 from cgsim.world.build import build_world
@@ -64,13 +64,6 @@ def check_planner(name: str, source: str, index: int) -> None:
     whose provider builds with its ``provider_options`` (which the planner file alone does not
     check: a cg preset's options reach its predictor, loaded here once, when it is built)."""
     field = f"planners[{index}]"
-    if not name.endswith(".toml"):
-        known = list_planner_presets()
-        if name not in known:
-            raise ConfigError(
-                f"{source}: {field}: unknown planner preset {name!r} "
-                f"(available now: {', '.join(sorted(known))})"
-            )
     try:
         planner = load_planner_config(name)
         make_provider(planner.provider, planner.provider_options, planner.source or planner.name)

@@ -1,25 +1,26 @@
-"""cg against cn, paired by world, seed and revealed fraction, with the references: a Markdown table
-for the README.
+"""cg against cn, paired by world, seed and revealed fraction, with the references, in Markdown.
 
-``python -m cgsim.experiments.paired_table RESULTS.jsonl [--by world|family|revealed]
-[--planner NAME]`` reads a sweep flown with ``cn`` and ``cg`` (``cg_truth`` and ``oracle``
-optional) and prints, per group: successes, the mean path length of the pairs where both reached
-the goal and their paired difference cg - cn, the paired SPL difference over all pairs (a failure
-scores 0), each with a seeded percentile-bootstrap 95 % interval, and the references' mean path
-over their successes. A pair is one world, seed and initial-context fraction flown by both
-planners. ``--planner`` puts another planner of the sweep (a variant being piloted, a reference)
-in cg's place.
+``cgsim table paired RESULTS.jsonl [--by world|family|revealed] [--planner NAME]`` reads a sweep
+flown with ``cn`` and ``cg`` (``cg_truth`` and ``oracle`` optional) and prints, per group:
+successes, the mean path length of the pairs where both reached the goal and their paired
+difference cg - cn, the paired SPL difference over all pairs (a failure scores 0), each with a
+seeded percentile-bootstrap 95 % interval, and the references' mean path over their successes.
+A pair is one world, seed and initial-context fraction flown by both planners: pairing takes the
+world's difficulty out of the difference. ``--planner`` puts another planner of the sweep (a
+variant being piloted, a reference) in cg's place.
 """
 
 from __future__ import annotations
 
-import argparse
+import math
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cgsim.experiments.results import latest_rows, read_rows, require_one_sensor
+from cgsim.errors import ConfigError
+from cgsim.experiments.results import latest_rows, read_results, require_one_sensor
 from cgsim.experiments.stats import mean_interval
 
 REFERENCES = ("cg_truth", "oracle")
@@ -113,26 +114,50 @@ def _sort_key(group: str) -> tuple[float, str]:
         return float("inf"), group
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("results", help="results JSONL of a sweep with cn and cg")
-    ap.add_argument(
-        "--by",
-        choices=GROUPINGS,
-        default="world",
-        help="one row per world, per world family, or per revealed fraction",
-    )
-    ap.add_argument(
-        "--planner",
-        default="cg",
-        help="the planner compared with cn (default cg): a variant or a reference",
-    )
-    args = ap.parse_args(argv)
+def paired_table_of(results: str | Path, by: str = "world", planner: str = "cg") -> str:
+    """:func:`table` of a results file; a file it cannot pair is a ConfigError naming it."""
+    rows = read_results(results)
+    check_paired_rows(rows, str(results))
     try:
-        print(table(read_rows(args.results), args.by, args.planner))
+        return table(rows, by, planner)
     except ValueError as exc:
-        raise SystemExit(f"{args.results}: {exc}") from None
+        raise ConfigError(f"{results}: {exc}") from None
 
 
-if __name__ == "__main__":
-    main()
+def check_paired_rows(rows: list[dict[str, Any]], source: str) -> None:
+    """Refuse a flown row the table cannot pair, naming the file, the row's key and the field."""
+    for row in rows:
+        summary = row.get("summary")
+        if not summary:
+            continue  # an episode that raised: not paired
+        where = f"{source}: row {row.get('key', '?')!r}"
+        config = row.get("config")
+        if not isinstance(config, dict) or not isinstance(config.get("planner"), str):
+            raise ConfigError(f"{where}: field 'config.planner' must be a string")
+        if not isinstance(summary, dict):
+            raise ConfigError(f"{where}: field 'summary' = {summary!r}: must be a table")
+        spl = summary.get("spl")
+        for name, ok, what in (
+            ("world", isinstance(summary.get("world"), str), "a string"),
+            ("seed", _is_int(summary.get("seed")), "an integer"),
+            ("success", isinstance(summary.get("success"), bool), "true or false"),
+            ("path_length_m", _is_number(summary.get("path_length_m")), "a number"),
+            ("spl", spl is None or _is_number(spl), "a number or null"),
+        ):
+            if not ok:
+                raise ConfigError(
+                    f"{where}: field 'summary.{name}' = {summary.get(name)!r}: must be {what}"
+                )
+        fraction = config.get("initial_context_fraction", 0.0)
+        if not _is_number(fraction):
+            raise ConfigError(
+                f"{where}: field 'config.initial_context_fraction' = {fraction!r}: must be a number"
+            )
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

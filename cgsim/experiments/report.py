@@ -7,8 +7,6 @@ the Wilson interval, which lies in [0, 1] by construction. The report says both.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,9 +14,16 @@ from typing import Any
 from cgsim import strict_json
 from cgsim.errors import ConfigError
 from cgsim.experiments import plots
-from cgsim.experiments.aggregate import GroupStats, aggregate, check_report_rows, row_family
-from cgsim.experiments.results import latest_rows, read_rows
-from cgsim.experiments.stats import Estimate
+from cgsim.experiments.aggregate import (
+    METRIC_RANGE,
+    GroupStats,
+    aggregate,
+    check_report_rows,
+    clipped,
+    row_family,
+)
+from cgsim.experiments.results import read_results
+from cgsim.experiments.stats import Estimate, MeanMethod
 
 COLUMNS = (
     ("success", "success", True),
@@ -28,26 +33,7 @@ COLUMNS = (
     ("n_eff_final", "N_eff final", False),
     ("m_acc_final", "M_Acc final", False),
 )
-METRIC_RANGE: dict[str, tuple[float, float]] = {
-    "success": (0.0, 1.0),
-    "collision": (0.0, 1.0),
-    "path_length_m": (0.0, math.inf),
-    "spl": (0.0, 1.0),
-    "n_eff_final": (-math.inf, math.inf),
-    "m_acc_final": (0.0, 1.0),
-}
-"""The values each table column can take; its intervals are clipped to them."""
 DPI_RANGE = (30, 1200)
-
-
-def clipped(estimate: Estimate, metric: str) -> Estimate:
-    """``estimate`` with its interval clipped to ``metric``'s range (NaN stays NaN)."""
-    lo, hi = METRIC_RANGE.get(metric, (-math.inf, math.inf))
-    if estimate.n == 0:
-        return estimate
-    return dataclasses.replace(
-        estimate, low=min(max(estimate.low, lo), hi), high=max(min(estimate.high, hi), lo)
-    )
 
 
 def parse_formats(text: str) -> tuple[str, ...]:
@@ -64,8 +50,8 @@ def parse_formats(text: str) -> tuple[str, ...]:
 @dataclass
 class ReportConfig:
     confidence: float = 0.95
-    mean_method: str = "t"
-    """"t" (Student t) or "bootstrap" for the intervals of means."""
+    mean_method: MeanMethod = MeanMethod.T
+    """Student t or the bootstrap for the intervals of means."""
     path_maps: int = 4
     """How many maps get a flown-paths figure."""
     formats: tuple[str, ...] = ("png", "svg")
@@ -76,8 +62,12 @@ class ReportConfig:
     def __post_init__(self) -> None:
         if not 0 < self.confidence < 1:
             raise ConfigError(f"confidence must lie in (0, 1), got {self.confidence}")
-        if self.mean_method not in ("t", "bootstrap"):
-            raise ConfigError(f"mean_method must be t or bootstrap, got {self.mean_method!r}")
+        try:
+            self.mean_method = MeanMethod(self.mean_method)
+        except ValueError:
+            raise ConfigError(
+                f"mean_method must be t or bootstrap, got {self.mean_method!r}"
+            ) from None
         parse_formats(",".join(self.formats))
         lo, hi = DPI_RANGE
         if isinstance(self.dpi, bool) or not isinstance(self.dpi, int) or not lo <= self.dpi <= hi:
@@ -173,11 +163,7 @@ def write_report(
     when there is one, else the first format."""
     cfg = config or ReportConfig()
     results = Path(results)
-    if not results.is_file():
-        raise ConfigError(f"{results}: results file not found")
-    rows = latest_rows(read_rows(results))
-    if not rows:
-        raise ConfigError(f"{results}: no result rows")
+    rows = read_results(results)
     check_report_rows(rows, str(results))
     out = Path(out_dir) if out_dir else results.with_name(results.stem + "_report")
     out.mkdir(parents=True, exist_ok=True)

@@ -50,6 +50,18 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
     return rows
 
 
+def read_results(path: str | Path) -> list[dict[str, Any]]:
+    """The latest row of each episode of a results file a report or table reads; a missing file
+    or one without rows is a ConfigError naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: results file not found")
+    rows = latest_rows(read_rows(path))
+    if not rows:
+        raise ConfigError(f"{path}: no result rows")
+    return rows
+
+
 def _is_row(line: bytes) -> bool:
     """Whether ``line`` is one whole results row (a JSON object with a key)."""
     try:

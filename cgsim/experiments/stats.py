@@ -4,9 +4,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 from scipy import stats as _stats
+
+
+class MeanMethod(StrEnum):
+    """How :func:`mean_interval` makes the interval of a mean."""
+
+    T = "t"
+    """Student t: symmetric, assumes a roughly normal mean."""
+    BOOTSTRAP = "bootstrap"
+    """Seeded percentile bootstrap: stays inside the values' range (an SPL in [0, 1])."""
 
 
 @dataclass(frozen=True)
@@ -50,7 +60,7 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> Estimat
 def mean_interval(
     values: np.ndarray | list[float],
     confidence: float = 0.95,
-    method: str = "t",
+    method: str = MeanMethod.T,
     n_boot: int = 2000,
     seed: int = 0,
 ) -> Estimate:

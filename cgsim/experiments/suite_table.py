@@ -1,20 +1,26 @@
-"""The real-map suite's table for the README: held-out and tuned cases apart, per family.
+"""The real-map suite's table: held-out and tuned cases apart, per family.
 
-``python -m cgsim.experiments.suite_table RESULTS.jsonl`` prints a Markdown table of a
-``cgsim sweep real_maps`` result: per split (``heldout_`` / ``tune_`` case names, see
-``cgsim.experiments.real_maps``), family and planner, the success rate (Wilson 95 % interval),
-collisions, timeouts and SPL (mean, seeded percentile-bootstrap 95 % interval, which stays
-inside [0, 1]).
+``cgsim table suite RESULTS.jsonl`` prints a Markdown table of a ``cgsim sweep real_maps``
+result: per split (``heldout_`` / ``tune_`` case names, see :mod:`cgsim.experiments.real_maps`),
+family and planner, the success rate (Wilson 95 % interval), collisions, timeouts and SPL (mean,
+seeded percentile-bootstrap 95 % interval, which stays inside [0, 1]). Numbers are reported on
+the held-out part: the tuned part shows what tuning on it bought.
 """
 
 from __future__ import annotations
 
-import argparse
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
-from cgsim.experiments.aggregate import planner_sort_key, row_family, row_planner
-from cgsim.experiments.results import latest_rows, read_rows, require_one_sensor
+from cgsim.errors import ConfigError
+from cgsim.experiments.aggregate import (
+    check_report_rows,
+    planner_sort_key,
+    row_family,
+    row_planner,
+)
+from cgsim.experiments.results import latest_rows, read_results, require_one_sensor
 from cgsim.experiments.stats import mean_interval, wilson_interval
 
 SPLITS = (("heldout", "held out (never tuned on)"), ("tune", "tuned on"))
@@ -59,15 +65,11 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("results", help="results JSONL of `cgsim sweep real_maps`")
-    args = ap.parse_args(argv)
+def suite_table_of(results: str | Path) -> str:
+    """:func:`table` of a results file; a file it cannot read is a ConfigError naming it."""
+    rows = read_results(results)
+    check_report_rows(rows, str(results))
     try:
-        print(table(read_rows(args.results)))
+        return table(rows)
     except ValueError as exc:
-        raise SystemExit(f"{args.results}: {exc}") from None
-
-
-if __name__ == "__main__":
-    main()
+        raise ConfigError(f"{results}: {exc}") from None

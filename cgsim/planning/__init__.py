@@ -5,8 +5,9 @@ Grids and arrays only (no MuJoCo). Entry points: :func:`load_planner_config` and
 """
 
 from cgsim.planning.config import ItbrConfig, list_planner_presets, load_planner_config
-from cgsim.planning.itbr import ItbrGuidance, ItbrPlan, ItbrStats
+from cgsim.planning.itbr import ItbrGuidance
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider
+from cgsim.planning.plan import ItbrPlan, ItbrStats
 from cgsim.planning.providers import make_provider, provider_names, register_provider
 
 __all__ = [

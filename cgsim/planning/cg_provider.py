@@ -33,11 +33,12 @@ import numpy as np
 from scipy import ndimage
 
 from cgsim.errors import ConfigError
+from cgsim.grid.incremental_edt import distance_with_added_in_window
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.cg_belief import Belief, FusedBelief, OnlineCalibration, SampleBelief
-from cgsim.planning.incremental_edt import distance_with_added_in_window
 from cgsim.planning.maps import PlanningMap
+from cgsim.planning.providers import PROVIDERS
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
 from cgsim.predict.registry import predictor_names, reference_names
@@ -342,6 +343,9 @@ def _load_predictor(name: str, options: dict[str, Any]) -> MapPredictor:
 
 
 def make_cg_provider(**options: Any) -> ContextGenerativeProvider:
-    """Factory named by ``planners/cg.toml`` (``provider = "cgsim.planning.cg_provider:..."``)."""
+    """The ``cg`` provider from a preset's ``[provider_options]`` (registered as ``"cg"``)."""
     cfg = from_table(CgProviderConfig, options, CgProviderConfig.where, CgProviderConfig.prefix)
     return ContextGenerativeProvider(cfg)
+
+
+PROVIDERS.register("cg", make_cg_provider)

@@ -1,20 +1,61 @@
 """The ITBR planner's configuration, loaded from TOML presets in ``planners/``.
 
-A preset is data: one TOML file per planner variant (``ci``, ``cn``, ``oracle``, ``cg``) that
-states only what differs from the defaults below. Every table maps onto one dataclass, read by
-:func:`cgsim.tables.from_table`: an unknown key, a wrong type or an out-of-range value raises
-:class:`~cgsim.errors.ConfigError` naming the file, the field and the value.
+A preset is data: one TOML file per planner variant (``ci``, ``cn``, ``oracle``, ``cg``,
+``cg_truth``) that states only what differs from the defaults below. Every table maps onto one
+dataclass, read by :func:`cgsim.tables.from_table`: an unknown key, a wrong type or an
+out-of-range value raises :class:`~cgsim.errors.ConfigError` naming the file, the field and the
+value. Modes are ``str`` enums, so a preset writes them as strings and code compares them with
+strings. Why the defaults are what they are: ``docs/notes/config-history.md``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from cgsim.errors import ConfigError
-from cgsim.paths import PLANNERS_DIR
+from cgsim.paths import PLANNER_PRESETS
 from cgsim.tables import Checked, check_fields, from_table, read_toml, setting, to_table
+
+
+class BetaMode(StrEnum):
+    """How the importance weights' inverse temperature is set (``sampler.beta_mode``)."""
+
+    FIXED = "fixed"
+    """``sampler.beta`` as given (the paper's 0.04)."""
+    ESS = "ess"
+    """Rescaled per replan so that the effective sample size lies in ``sampler.ess_target``."""
+
+
+class LookOdds(StrEnum):
+    """The odds P(right) / P(wrong) the look rule gives a predicted wall (``rrt.look_odds``)."""
+
+    EVEN = "even"
+    """1: a prediction as likely wrong as right."""
+    RELIABILITY = "reliability"
+    """From the planning map: P(right) = 2 x the mean reliability of the wall's cells."""
+
+
+class SafetyAction(StrEnum):
+    """What the safety check (:mod:`cgsim.planning.safety`) has the drone fly after a replan."""
+
+    EXECUTED = ""
+    """The executed plan (nothing in its way)."""
+    MEAN = "mean"
+    """The mean path: the executed plan would collide, the mean does not."""
+    HOLD = "hold"
+    """A braking stop: both would collide."""
+    ESCAPE = "escape"
+    """The executed plan, from inside an obstacle's clearance after a stall (it keeps what the
+    drone has)."""
+    ESCAPE_MEAN = "escape_mean"
+    """The mean, likewise."""
+
+
+def _choices(mode: type[StrEnum]) -> tuple[str, ...]:
+    return tuple(m.value for m in mode)
 
 
 class _Table(Checked):
@@ -38,10 +79,10 @@ class SamplerConfig(_Table):
     beta: float = setting(0.04, gt=0)
     """Inverse temperature of the importance weights w = exp(beta J) (``beta_mode = "fixed"``;
     with ``"ess"`` the value kept while its ESS lies in ``ess_target``)."""
-    beta_mode: Literal["fixed", "ess"] = setting("ess", choices=("fixed", "ess"))
-    """``"fixed"``: beta as given (the paper, 0.04). ``"ess"``: per replan, beta is rescaled
-    against the spread of J (bisection on log beta) so that the effective sample size
-    1 / sum w^2 lies in ``ess_target``."""
+    beta_mode: BetaMode = setting(BetaMode.ESS, choices=_choices(BetaMode))
+    """``"fixed"``: beta as given. ``"ess"``: per replan, beta is rescaled against the spread of
+    J (bisection on log beta) so that the effective sample size 1 / sum w^2 lies in
+    ``ess_target``: the weights neither collapse onto one sample nor spread evenly."""
     ess_target: tuple[float, float] = setting((10.0, 40.0))
     """[lo, hi] band of the effective sample size (of L samples) in ``beta_mode = "ess"``."""
     include_mean: bool = True
@@ -65,9 +106,9 @@ class SigmaConfig(_Table):
     """Standard deviation of Q_t's velocity actions along the horizon (per axis, m/s).
 
     sigma_k = start + (end - start) * (k / (H - 1)) ** exponent for steps k = 0 .. H-1, so the
-    spread is small at the current state and grows to the horizon. The paper's independent
-    steps (start 0.02, end 0.3, correlation 0) spread the samples only ~0.08 m (per axis) at the
-    3 s horizon; the defaults (0.1, 0.5, correlation 0.9) spread them ~0.33 m at full speed.
+    spread is small at the current state and grows to the horizon. The defaults are wider and
+    correlated along the horizon, unlike the paper's independent steps, so the samples explore
+    beyond the mean path (``planners/cn.toml`` says how to fly the paper's).
     """
 
     prefix = "sigma"
@@ -129,9 +170,8 @@ class RrtConfig(_Table):
     budget would make the tree depend on the machine's speed). Skipped when the straight line to
     the goal is free or the previous path is still valid."""
     time_budget_s: float = setting(2.0, gt=0)
-    """Safety cap on one solve's time; reaching it breaks reproducibility. 1000 iterations take
-    10-120 ms here, so the cap sits far above them: at 0.25 s it was reached on a machine loaded
-    with several flights per core, and cg flights then differed from run to run."""
+    """Safety cap on one solve's time; reaching it breaks reproducibility, so it sits far above
+    what ``iterations`` take even on a loaded machine."""
     range_m: float = setting(3.0, gt=0)
     """Longest tree edge."""
     goal_bias: float = setting(0.1, ge=0, le=1)
@@ -148,9 +188,7 @@ class RrtConfig(_Table):
     grid_check: bool = True
     """Also run the grid search after every RRT* solve that reaches the goal, and keep its path
     when it is shorter: RRT* then never takes the long way round a narrow gap it did not sample
-    (needs ``grid_search``). The search is bounded by RRT*'s path length, ~5 ms a solve on a
-    house plan. Off, cn reached 68 of the 69 real-map goals instead of 69 and 62 of 70 courtyard
-    flights instead of 70 (README, "Results")."""
+    (needs ``grid_search``). The search is bounded by RRT*'s path length, so it stays cheap."""
     look_ratio: float = setting(0.0, ge=0)
     """Go and look instead of detouring round predicted walls (0 = off: a predicted wall always
     holds). Beside the belief's path, plan with the predicted (uncertain) obstacles free; fly
@@ -159,7 +197,7 @@ class RrtConfig(_Table):
     a prediction is as likely wrong as right (``look_ratio`` = P(right) / P(wrong); see
     ``look_odds``). That path is also flown when it crosses no predicted obstacle and is shorter
     (the reused belief path went stale when its predicted walls were observed free)."""
-    look_odds: Literal["even", "reliability"] = setting("even", choices=("even", "reliability"))
+    look_odds: LookOdds = setting(LookOdds.EVEN, choices=_choices(LookOdds))
     """The odds P(right) / P(wrong) the look rule gives the predicted wall in its way, times
     ``look_ratio``: ``"even"`` (1), or ``"reliability"``, read off the planning map: the mean
     reliability r of the predicted cells along the blocked stretch of the path with predicted
@@ -168,8 +206,8 @@ class RrtConfig(_Table):
     preset a wall all K samples back has r = 0.45, odds 9, one that half of them back ~0.8)."""
     k_nearest: bool = False
     """Rewire each new node over its k nearest tree nodes (OMPL's default) instead of the
-    shrinking r-disc ball (Karaman and Frazzoli's RRT*): with the ball 1000 iterations cost
-    ~10 ms here instead of ~33 ms, for paths ~2 % longer before shortcutting."""
+    shrinking r-disc ball (Karaman and Frazzoli's RRT*), which is cheaper per iteration for
+    paths a little longer before shortcutting."""
 
 
 @dataclass(frozen=True)
@@ -318,22 +356,16 @@ def config_from_dict(data: dict[str, Any], source: str = "") -> ItbrConfig:
 
 
 def list_planner_presets(directory: Path | None = None) -> list[str]:
-    """Names of the planner presets (TOML files) in ``planners/``."""
-    d = PLANNERS_DIR if directory is None else Path(directory)
-    return sorted(p.stem for p in d.glob("*.toml"))
+    """Names of the planner presets (TOML files) in ``planners/`` (or in ``directory``)."""
+    if directory is None:
+        return PLANNER_PRESETS.names()
+    return sorted(p.stem for p in Path(directory).glob("*.toml"))
 
 
 def load_planner_config(name_or_path: str | Path) -> ItbrConfig:
-    """Load a preset by name (``"cn"`` -> ``planners/cn.toml``) or from a TOML file path."""
-    text = str(name_or_path)
-    path = Path(text)
-    if not (text.endswith(".toml") or path.parent != Path(".")):
-        path = PLANNERS_DIR / f"{text}.toml"
-        if not path.is_file():
-            raise ConfigError(
-                f"unknown planner preset {text!r}; presets: {list_planner_presets()} "
-                "(or give a .toml path)"
-            )
+    """Load a preset by name (``"cn"`` -> ``planners/cn.toml``) or from a TOML file path
+    (resolved as every config reference is: :meth:`cgsim.paths.PresetFolder.resolve`)."""
+    path = PLANNER_PRESETS.resolve(name_or_path)
     data = read_toml(path, "planner config")
     data.setdefault("name", path.stem)
     return config_from_dict(data, source=str(path))

@@ -2,27 +2,22 @@
 
 A replan needs two Euclidean distance transforms of the planning map: the obstacle distance (with
 the nearest obstacle cell, for the reward's reliability) and the clearance of the inflated free
-space that RRT*'s checks step by. Between scans the thresholded obstacles rarely change (the
-context-neutral map gains free cells far more often than obstacles), so both are cached and
-keyed by the obstacle grid itself (an exact comparison, a few microseconds). Reliability changes
+space that RRT*'s checks step by. Between scans the thresholded obstacles rarely change, so both
+are cached per flight, keyed by the obstacle grid itself (an exact comparison). Reliability changes
 every scan; it is gathered from the cached nearest-obstacle indices each time.
 
 When obstacles were only added and every obstacle is certain (reliability 1, as on the
 context-neutral map), the nearest obstacle is not needed and both transforms are updated in a
-window round the new cells (:mod:`cgsim.planning.incremental_edt`, equal to the whole transform
-bit for bit): on large real maps, where a scan adds walls at most replans, the transforms were
-most of a flight's time.
-
-The cg planner searches a second grid at most replans, the belief map with its predicted
-obstacles free; its obstacles are all certain, so a cache of its own keeps that grid up to date
-the same way (:meth:`FieldCache.certain_inflated`, bit for bit what ``GridPlanner`` builds).
+window round the new cells (:mod:`cgsim.grid.incremental_edt`, equal to the whole transform bit
+for bit). The cg planner's second grid, the belief map with its predicted obstacles free, has only
+certain obstacles and is kept the same way by a cache of its own
+(:meth:`FieldCache.certain_inflated`, bit for bit what ``GridPlanner`` builds).
 
 The obstacle distance may be capped (``FieldCache(obstacle_cap_m=...)``): every reader of it
 (reward, B-spline clearance, inflation, the safety check's proof of clearance) only tells
 distances apart below its own largest threshold, so a field capped above all of them gives the
-planner the same numbers. A capped field changes only near new obstacles, so its window stays
-small on open maps, where the nearest obstacle of most cells is far away and the uncapped
-window would cover the map.
+planner the same numbers, and a capped field changes only near new obstacles, which keeps its
+window small on open maps.
 """
 
 from __future__ import annotations
@@ -33,14 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cgsim.planning.fields import (
-    disk_in_window,
-    disk_window,
-    edge_distance_m,
-    edge_distance_m_updated,
-    walled_edge_transform,
-)
-from cgsim.planning.incremental_edt import distance_with_added, distance_with_added_in_window
+from cgsim.grid.discs import disk_in_window, disk_window
+from cgsim.grid.fields import edge_distance_m, edge_distance_m_updated, walled_edge_transform
+from cgsim.grid.incremental_edt import distance_with_added, distance_with_added_in_window
 from cgsim.planning.maps import PlanningMap
 from cgsim.types import GridFrame
 
@@ -64,8 +54,7 @@ class InflatedGrid:
     clear_cells: memoryview
     """Flat (row-major) distance in cells from each cell centre to the nearest invalid one (at
     most ``CLEARANCE_CAP_CELLS``): a view of a float64 array, which indexes to Python floats as
-    fast as a list does, without the list's per-cell objects (``tolist`` cost ~40 % of the
-    distance transform itself)."""
+    fast as a list does, without a list's per-cell objects."""
 
 
 def inflated_grid(

@@ -1,14 +1,14 @@
-"""Planning-map providers by name: context-ignorant, context-neutral and oracle.
+"""Planning-map providers by name: context-ignorant (``ci``), context-neutral (``cn``), oracle.
 
-A preset names its provider; :func:`make_provider` finds it in the registry, or imports a
-``"package.module:factory"`` path, so a new default policy (e.g. the context-generative ``cg``
-provider in ``cgsim.predict``) plugs in without touching the planner: call
-:func:`register_provider` or name its factory in the preset.
+A planner preset names its provider (``provider = "cn"``); :func:`make_provider` looks the name up
+in :data:`PROVIDERS` and builds it with the preset's ``provider_options``. The context-generative
+``cg`` provider lives in :mod:`cgsim.planning.cg_provider` and registers itself there (it loads
+the map predictors, so it is imported only when a preset names it). A new default policy plugs in
+without touching the planner: register its factory, or name it ``"package.module:factory"``.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from typing import Any
 
@@ -18,19 +18,23 @@ from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider
+from cgsim.registry import Registry
 from cgsim.world.spec import World
 
 ProviderFactory = Callable[..., PlanningMapProvider]
-_REGISTRY: dict[str, ProviderFactory] = {}
+PROVIDERS: Registry[ProviderFactory] = Registry(
+    "provider", plugins=("cgsim.planning.cg_provider",), import_paths=True
+)
+"""Planning-map providers by name (``"module:factory"`` references are imported)."""
 
 
 def register_provider(name: str, factory: ProviderFactory) -> None:
     """Make ``factory(**options)`` available to presets as ``provider = name``."""
-    _REGISTRY[name] = factory
+    PROVIDERS.register(name, factory)
 
 
 def provider_names() -> list[str]:
-    return sorted(_REGISTRY)
+    return sorted(PROVIDERS.names())
 
 
 def make_provider(
@@ -39,18 +43,7 @@ def make_provider(
     """Build the provider ``name`` (a registered name or ``"module:attr"``) with ``options``."""
     where = where or "planner config"
     options = options or {}
-    if name in _REGISTRY:
-        factory = _REGISTRY[name]
-    elif ":" in name:
-        module_name, _, attr = name.partition(":")
-        try:
-            factory = getattr(importlib.import_module(module_name), attr)
-        except (ImportError, AttributeError) as exc:
-            raise ConfigError(f"{where}: provider {name!r} cannot be imported ({exc})") from exc
-    else:
-        raise ConfigError(
-            f"{where}: unknown provider {name!r}; known: {provider_names()} (or 'module:factory')"
-        )
+    factory = PROVIDERS.get(name, where)
     try:
         return factory(**options)
     except ConfigError as exc:
@@ -125,6 +118,6 @@ class OracleProvider:
         return self._map
 
 
-register_provider("ci", ContextIgnorantProvider)
-register_provider("cn", ContextNeutralProvider)
-register_provider("oracle", OracleProvider)
+PROVIDERS.register("ci", ContextIgnorantProvider)
+PROVIDERS.register("cn", ContextNeutralProvider)
+PROVIDERS.register("oracle", OracleProvider)

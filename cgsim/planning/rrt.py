@@ -7,7 +7,7 @@ handful of lookups. A free straight line to the goal skips RRT* altogether, and 
 previous path can be reused (warm start).
 
 Grid search: if RRT* reaches no goal within its iteration budget, a shortest 8-connected path
-over the same valid cells (``cgsim.planning.grid_search``), shortcut along lines of sight, is the
+over the same valid cells (``cgsim.grid.search``), shortcut along lines of sight, is the
 mean path when one exists: narrow passages that a sampling budget misses are still found.
 
 Fallback: if the goal is not connected at all (goal behind obstacles or inside inflated space),
@@ -29,9 +29,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from cgsim.grid.fields import walled_edge_distance_m
+from cgsim.grid.search import cell_path, straight_runs_removed
 from cgsim.planning.field_cache import InflatedGrid, inflated_grid
-from cgsim.planning.fields import walled_edge_distance_m
-from cgsim.planning.grid_search import cell_path, straight_runs_removed
 from cgsim.types import GridFrame
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -135,7 +135,7 @@ class GridPlanner:
     ):
         """``edge_distance_m``: distance from each cell centre to the nearest obstacle cell's
         edge; when not given, from ``occupied`` with the map edge a wall, as every planning grid
-        has it (the simulator's boundary walls: ``cgsim.planning.fields.walled_edge_distance_m``).
+        has it (the simulator's boundary walls: ``cgsim.grid.fields.walled_edge_distance_m``).
         ``inflated``: the valid cells and clearance, start and goal carved, when the caller has
         them (``cgsim.planning.field_cache``); built from ``occupied`` otherwise.
         """
@@ -273,7 +273,7 @@ class GridPlanner:
         lines of sight and starting / ending exactly at them; None if they are not connected.
 
         ``shorter_than_m``: only a path that could be shorter than this is looked for (the
-        search is bounded, see ``cgsim.planning.grid_search``); None when there is none.
+        search is bounded, see ``cgsim.grid.search``); None when there is none.
         """
         start = self.frame.cells(self.start_xy)
         goal = self.frame.cells(self.goal_xy)

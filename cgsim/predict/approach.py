@@ -14,6 +14,9 @@ scans every ``step_m`` along the route until it stops:
   where the line comes within ``clearance_m`` of an obstacle (or at a random 15-100 % of a free
   line).
 
+A family world (:mod:`cgsim.world.families`) flies its own task instead: its start and goal, and
+a straight approach stops ``stop_before_*`` before the structure's mouth, closed or open alike.
+
 The tile is then placed the way the ``cg`` provider places its window: the drone
 ``behind_min``-``behind_max`` of a tile from its back edge along the direction to the goal.
 Scans are the sensor's beams (360 beams of 4 m, :func:`cgsim.mapping.raycast_grid`) integrated
@@ -29,10 +32,11 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
 from cgsim.errors import ConfigError
+from cgsim.grid.search import grid_graph, string_pull
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.raycast import raycast_grid
-from cgsim.planning.grid_search import grid_graph, string_pull
 from cgsim.tables import Checked, setting
+from cgsim.world.families import FamilyTask
 from cgsim.world.grid import OccupancyMap
 
 
@@ -117,28 +121,38 @@ def fly_approach(
     cell_m: float,
     rng: np.random.Generator,
     cfg: ApproachConfig,
+    task: FamilyTask | None = None,
 ) -> ApproachFlight | None:
-    """An approach over ``occupied`` (H, W; the whole map it may use); None when no start
-    with a reachable goal at the asked distance is found."""
+    """An approach over ``occupied`` (H, W; the whole map it may use), from ``task``'s start
+    to its goal when given; None when no start with a reachable goal at the asked distance is
+    found."""
     safe = safe_cells(occupied, cell_m, cfg.clearance_m)
     cand = np.flatnonzero(safe)
     if cand.size == 0:
         return None
     h, w = safe.shape
     graph = grid_graph(safe)
-    for _ in range(4):  # a start in a small pocket has no goal far enough: try another
-        s = int(rng.choice(cand))
+    if task is not None:
+        s, g = (
+            int(xy[1] / cell_m) * w + int(xy[0] / cell_m) for xy in (task.start_xy, task.goal_xy)
+        )
         dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
-        sy, sx = divmod(s, w)
-        gy, gx = np.divmod(np.arange(h * w), w)
-        straight_m = np.hypot(gy - sy, gx - sx) * cell_m
-        ok = np.isfinite(dist) & (straight_m >= cfg.min_goal_m) & (straight_m <= cfg.max_goal_m)
-        goals = np.flatnonzero(ok)
-        if goals.size:
-            g = int(rng.choice(goals))
-            break
+        if not (safe.flat[s] and np.isfinite(dist[g])):
+            return None
     else:
-        return None
+        for _ in range(4):  # a start in a small pocket has no goal far enough: try another
+            s = int(rng.choice(cand))
+            dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
+            sy, sx = divmod(s, w)
+            gy, gx = np.divmod(np.arange(h * w), w)
+            straight_m = np.hypot(gy - sy, gx - sx) * cell_m
+            ok = np.isfinite(dist) & (straight_m >= cfg.min_goal_m)
+            goals = np.flatnonzero(ok & (straight_m <= cfg.max_goal_m))
+            if goals.size:
+                g = int(rng.choice(goals))
+                break
+        else:
+            return None
     chain = [g]
     while chain[-1] != s:
         chain.append(int(pred[chain[-1]]))
@@ -148,7 +162,8 @@ def fly_approach(
     start_xy, goal_xy = path_xy[0].copy(), path_xy[-1].copy()
     if rng.random() < cfg.straight_fraction:
         route = "straight"
-        path_xy, stop_m = _straight_route(occupied, cell_m, start_xy, goal_xy, rng, cfg)
+        mouth_m = None if task is None else task.mouth_along_m
+        path_xy, stop_m = _straight_route(occupied, cell_m, start_xy, goal_xy, rng, cfg, mouth_m)
     else:
         route = "shortest"
         stop_m = _shortest_stop(path_xy, rng, cfg)
@@ -178,20 +193,24 @@ def _straight_route(
     goal_xy: np.ndarray,
     rng: np.random.Generator,
     cfg: ApproachConfig,
+    mouth_m: float | None = None,
 ) -> tuple[np.ndarray, float]:
     """The line start -> goal cut where it comes within ``clearance_m`` of an obstacle, and the
-    arc length to stop at on it."""
+    arc length to stop at on it: before the obstacle, or before ``mouth_m`` (a family task's
+    mouth, whether the way through it is blocked or not) when that comes first."""
     length = float(np.hypot(*(goal_xy - start_xy)))
     t = np.linspace(0.0, 1.0, max(2, int(np.ceil(4 * length / cell_m))))
     pts = start_xy + np.outer(t, goal_xy - start_xy)
     ix = np.clip((pts[:, 0] / cell_m).astype(int), 0, occupied.shape[1] - 1)
     iy = np.clip((pts[:, 1] / cell_m).astype(int), 0, occupied.shape[0] - 1)
     near = ndimage.distance_transform_edt(~occupied)[iy, ix] * cell_m < cfg.clearance_m
-    if not near.any():
+    if not near.any() and mouth_m is None:
         return np.stack([start_xy, goal_xy]), float(rng.uniform(0.15, 1.0) * length)
-    blocked_m = float(t[np.argmax(near)] * length)
+    cut = int(np.argmax(near)) if near.any() else len(t) - 1
+    blocked_m = float(t[cut] * length)
     before = rng.uniform(cfg.stop_before_min_m, cfg.stop_before_max_m)
-    return np.stack([start_xy, pts[np.argmax(near)]]), max(0.0, blocked_m - before)
+    stop_ref_m = blocked_m if mouth_m is None else min(blocked_m, mouth_m)
+    return np.stack([start_xy, pts[cut]]), max(0.0, stop_ref_m - before)
 
 
 def _poses_along(
@@ -258,17 +277,22 @@ def approach_tile(
     cell_m: float,
     rng: np.random.Generator,
     cfg: ApproachConfig,
+    task: FamilyTask | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """(truth (T, T) bool, context (T, T) int8) of one approach in a ``region_cells`` square
     around a random cell of ``free_cells`` (flat indices of free cells of ``occupied``, which is
-    at least a tile on each side); None when no approach fits there."""
+    at least a tile on each side); None when no approach fits there. With ``task`` (a family
+    world's, in the map's metres) the approach flies that task over the whole map."""
     h, w = occupied.shape
-    iy, ix = divmod(int(rng.choice(free_cells)), w)
-    side_y, side_x = min(h, max(tile, cfg.region_cells)), min(w, max(tile, cfg.region_cells))
-    y0 = int(np.clip(iy - int(rng.integers(side_y)), 0, h - side_y))
-    x0 = int(np.clip(ix - int(rng.integers(side_x)), 0, w - side_x))
-    region = occupied[y0 : y0 + side_y, x0 : x0 + side_x]
-    flight = fly_approach(region, cell_m, rng, cfg)
+    if task is not None:
+        region = occupied
+    else:
+        iy, ix = divmod(int(rng.choice(free_cells)), w)
+        side_y, side_x = min(h, max(tile, cfg.region_cells)), min(w, max(tile, cfg.region_cells))
+        y0 = int(np.clip(iy - int(rng.integers(side_y)), 0, h - side_y))
+        x0 = int(np.clip(ix - int(rng.integers(side_x)), 0, w - side_x))
+        region = occupied[y0 : y0 + side_y, x0 : x0 + side_x]
+    flight = fly_approach(region, cell_m, rng, cfg, task)
     if flight is None:
         return None
     box = approach_window(flight, region.shape, tile, cell_m, rng, cfg)

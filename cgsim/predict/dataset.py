@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import tomllib
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +29,7 @@ from cgsim.predict.approach import ContextsConfig, approach_tile
 from cgsim.predict.config import DataConfig, project_path
 from cgsim.predict.masks import WalkConfig, random_walk_context
 from cgsim.predict.sources import SourceMap, generated_map, load_real_map, real_map_files
-from cgsim.tables import from_table, to_table
+from cgsim.tables import from_table, read_toml, to_table
 
 CACHE_VERSION = 2
 WALK_MARGIN_CELLS = 16  # the walk may leave the tile by this much (beams from outside it)
@@ -61,23 +60,43 @@ class TileSet:
         return TileSet(self.truth[idx], self.context[idx], self.family[idx], self.source[idx])
 
 
+@dataclass(frozen=True)
+class _RealSplit:
+    train: list[str]
+    val: list[str]
+
+
+@dataclass(frozen=True)
+class _GeneratedSplit:
+    kinds: list[str]
+    train_seeds: tuple[int, int]
+    """Half-open seed range [start, stop)."""
+    val_seeds: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class _SplitFile:
+    """A split file as written (``models/predictor/split*.toml``)."""
+
+    real: _RealSplit
+    generated: _GeneratedSplit
+    contexts: ContextsConfig = dataclasses.field(default_factory=ContextsConfig)
+
+
 def load_split(path: str | Path) -> Split:
+    """The split file at ``path`` (the one reader of every ``split*.toml``); a bad table or field
+    is a ConfigError naming the file and the field."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-        real, gen = raw["real"], raw["generated"]
-        split = Split(
-            list(real["train"]),
-            list(real["val"]),
-            list(gen["kinds"]),
-            range(*gen["train_seeds"]),
-            range(*gen["val_seeds"]),
-            from_table(ContextsConfig, raw.get("contexts", {}), str(path), "contexts"),
-        )
-    except (OSError, tomllib.TOMLDecodeError, KeyError, TypeError) as exc:
-        raise ConfigError(
-            f"{path}: bad split file (need [real] train/val, [generated] ...): {exc}"
-        ) from exc
+    table = from_table(_SplitFile, read_toml(path, "split"), str(path))
+    real, gen = table.real, table.generated
+    split = Split(
+        list(real.train),
+        list(real.val),
+        list(gen.kinds),
+        range(*gen.train_seeds),
+        range(*gen.val_seeds),
+        table.contexts,
+    )
     overlap = set(split.real_train) & set(split.real_val)
     if overlap:
         raise ConfigError(f"{path}: files in both train and val: {sorted(overlap)}")
@@ -112,7 +131,8 @@ def cut_tiles(
     for i in range(n):
         # no draw without approaches, so walk-only sets stay as they were built before
         if free_cells.size and rng.random() < mix.approach_fraction:
-            got = approach_tile(occ, free_cells, tile, cell_m, rng, mix.approach)
+            task = None if pad_y or pad_x else source.task  # padding moves the map's metres
+            got = approach_tile(occ, free_cells, tile, cell_m, rng, mix.approach, task)
             if got is not None:
                 truths[i], contexts[i] = got
                 continue

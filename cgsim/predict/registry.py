@@ -8,45 +8,43 @@ the ones ``cgsim predictor eval`` compares) and references that read the true ma
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
-from cgsim.errors import ConfigError
 from cgsim.predict.base import MapPredictor
 from cgsim.predict.baselines import BaseRatePrior, NearestInpaint, UnknownAsFree
 from cgsim.predict.truth import TruthPredictor
+from cgsim.registry import Registry
+
+PredictorFactory = Callable[..., MapPredictor]
 
 
-def _diffusion(**kwargs) -> MapPredictor:
+def _diffusion(**kwargs: Any) -> MapPredictor:
     from cgsim.predict.diffusion import DiffusionPredictor  # torch only when asked for
 
     return DiffusionPredictor.load(**kwargs)
 
 
-PREDICTORS: dict[str, Callable[..., MapPredictor]] = {
-    "unknown_as_free": UnknownAsFree,
-    "base_rate": BaseRatePrior,
-    "nearest": NearestInpaint,
-    "diffusion": _diffusion,
-}
+PREDICTORS: Registry[PredictorFactory] = Registry("predictor")
+"""Every predictor by name, the references (:data:`REFERENCES`) included."""
+PREDICTORS.register("unknown_as_free", UnknownAsFree)
+PREDICTORS.register("base_rate", BaseRatePrior)
+PREDICTORS.register("nearest", NearestInpaint)
+PREDICTORS.register("diffusion", _diffusion)
+PREDICTORS.register("truth", TruthPredictor)
 
-REFERENCES: dict[str, Callable[..., MapPredictor]] = {
-    "truth": TruthPredictor,
-}
-"""Predictors that read the true map (``cgsim.predict.base.ReferencePredictor``)."""
+REFERENCES = frozenset({"truth"})
+"""Predictors that read the true map (``cgsim.predict.base.ReferencePredictor``): never a result."""
 
 
 def predictor_names() -> list[str]:
     """The predictors that compete (references excluded)."""
-    return list(PREDICTORS)
+    return [name for name in PREDICTORS.names() if name not in REFERENCES]
 
 
 def reference_names() -> list[str]:
-    return list(REFERENCES)
+    return [name for name in PREDICTORS.names() if name in REFERENCES]
 
 
-def make_predictor(name: str, **kwargs) -> MapPredictor:
+def make_predictor(name: str, **kwargs: Any) -> MapPredictor:
     """Build the predictor called ``name`` (keyword arguments go to its constructor/loader)."""
-    factory = PREDICTORS.get(name) or REFERENCES.get(name)
-    if factory is None:
-        known = predictor_names() + reference_names()
-        raise ConfigError(f"unknown predictor {name!r}; known: {known}")
-    return factory(**kwargs)
+    return PREDICTORS.get(name)(**kwargs)

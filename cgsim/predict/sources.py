@@ -16,6 +16,7 @@ import numpy as np
 
 from cgsim.errors import MapFormatError
 from cgsim.world.build import build_map
+from cgsim.world.families import FamilyTask, family_task
 from cgsim.world.formats import MapFormat
 from cgsim.world.ops import resample
 from cgsim.world.schema import MapSpec
@@ -35,6 +36,8 @@ class SourceMap:
     family: str  # 'movingai', 'houseexpo' or 'generated:<kind>'
     occupied: np.ndarray  # (H, W) bool at cell_m, [iy, ix], row 0 = south
     native_cell_m: float
+    task: FamilyTask | None = None
+    """A family world's own start and goal: its approach contexts fly that task."""
 
 
 def load_real_map(path: Path, cell_m: float) -> SourceMap:
@@ -57,4 +60,5 @@ def real_map_files(maps_dir: Path) -> list[Path]:
 def generated_map(kind: str, seed: int, cell_m: float) -> SourceMap:
     """A map from the world generators, generated at ``cell_m``."""
     m = build_map(MapSpec(generator=kind, seed=seed, resolution_m=cell_m))
-    return SourceMap(f"{kind}-{seed}", f"generated:{kind}", m.occupied, m.resolution_m)
+    task = family_task(kind, seed, cell_m)
+    return SourceMap(f"{kind}-{seed}", f"generated:{kind}", m.occupied, m.resolution_m, task)

@@ -1,9 +1,9 @@
-"""Flight recording: MCAP writer (Foxglove schemas), reader, recovery.
+"""Flight recording: MCAP writer (Foxglove schemas), topic encoders, reader, recovery.
 
-``McapRecorder`` implements the loop's ``cgsim.run.recorder.Recorder`` contract (which also holds
-``NullRecorder`` and ``TeeRecorder``). Apart from that contract, this package depends on nothing
-of cgsim but plain data types (``OccupancyMap``), the world's extrusion (the obstacle cubes a log
-carries for Foxglove) and the errors.
+``McapRecorder`` (and ``progress.ProgressRecorder``) meet the loop's ``cgsim.run.recorder.Recorder``
+protocol by their methods alone: nothing here imports run/ or any stage above world. The package
+depends on nothing of cgsim but plain data types (``OccupancyMap``), the world's extrusion (the
+obstacle cubes a log carries for Foxglove), the table reader, the writer lock and the errors.
 """
 
 from cgsim.record.flight_log import (

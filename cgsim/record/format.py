@@ -25,7 +25,7 @@ latched (``latching: 1``, the ROS convention): Foxglove shows the latest message
 playhead, so the walls and the drone model stay visible however the log is seeked. The drone
 model is frame-locked to the ``drone`` frame of ``/tf``, so it follows the pose without being
 re-sent. Grids carry their value field and ``red``/``green``/``blue``/``alpha`` fields (the
-palette of ``cgsim.record.grid_colours``), which Foxglove's 3D panel draws as is.
+palette of ``cgsim.record.grid_style``), which Foxglove's 3D panel draws as is.
 
 MCAP metadata records: ``cgsim.run`` (the run's metadata, one JSON value per key, plus
 ``format``/``format_version`` and ``log_start_unix_ns``), ``cgsim.world_map`` (the map,

@@ -3,7 +3,8 @@ walls and the floor, and a drone model drawn large enough to be seen from metres
 
 The geometry here is plain numbers (world or body frame, metres) shared by the MCAP writer (as
 ``foxglove.SceneUpdate`` messages, below) and the viser viewers (``cgsim.viz.scene``). Written
-once per flight, so the SDK's message objects are used (5,000 cubes encode in ~20 ms).
+once per flight, so the SDK's message objects are used (not the hand-packed bytes of the
+high-rate topics).
 """
 
 from __future__ import annotations

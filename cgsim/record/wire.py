@@ -1,8 +1,8 @@
 """Protobuf wire encoding of the Foxglove messages that the recorder writes at high rates.
 
 The SDK's message objects cost one Python object per field: a plan with 100 x 30 sampled points
-is 3,000 ``Point3`` objects, ~5 ms per plan. Here each message is packed straight into bytes, and
-repeated points and colours are packed by numpy in one go. The bytes follow Foxglove's published
+is 3,000 ``Point3`` objects. Here each message is packed straight into bytes, and repeated points
+and colours are packed by numpy in one go. The bytes follow Foxglove's published
 schemas (the writer registers ``foxglove.messages.X.get_schema()``), so any protobuf reader decodes
 them exactly like the SDK's own output.
 

@@ -14,8 +14,9 @@ import numpy as np
 from cgsim.errors import ConfigError
 from cgsim.paths import logs_dir
 from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
-from cgsim.run.episode import EpisodeConfig, EpisodeResult, run_episode
+from cgsim.run.episode import EpisodeConfig, run_episode
 from cgsim.run.recorder import TeeRecorder
+from cgsim.run.results import EpisodeResult
 from cgsim.world.build import build_world
 from cgsim.world.formats import MAP_EXTENSIONS
 from cgsim.world.presets import load_world

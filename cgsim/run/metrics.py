@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cgsim.planning.fields import obstacle_distance_m
-from cgsim.planning.grid_search import cell_path, string_pull
+from cgsim.grid.fields import obstacle_distance_m
+from cgsim.grid.search import cell_path, string_pull
 from cgsim.world.grid import OccupancyMap
 
 

@@ -53,6 +53,7 @@ class LiveViewer:
         self._flown: list[np.ndarray] = []
         self._last: dict[str, float] = defaultdict(lambda: -np.inf)
         self._beacon_top_m: float | None = None  # set by start (from the obstacle height)
+        self._last_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.counts: dict[str, int] = defaultdict(int)
         """Calls received per method (for tests and the status line)."""
 
@@ -93,19 +94,23 @@ class LiveViewer:
         pos = np.asarray(pos_w, dtype=float)
         if not self._flown or np.linalg.norm(pos - self._flown[-1]) >= self.config.flown_spacing_m:
             self._flown.append(pos.copy())
+        self._last_state = (pos, np.asarray(quat_wxyz, float), np.asarray(setpoint_pos_w, float))
         if not self._due("state", 1.0 / self.config.max_fps):
             return
-        prims = S.drone_primitives(pos, quat_wxyz, self._beacon_top_m)
-        prims.append(S.Sphere("/setpoint", np.asarray(setpoint_pos_w, float), 0.04, S.SETPOINT_RGB))
-        segs = S.path_segments(S.thin_points(np.asarray(self._flown)))
-        if len(segs):
-            prims.append(Lines("/flown", segs, S.FLOWN_RGB, 0.02))
-        place(self.scene, prims)
+        self._draw_state(*self._last_state)
         speed = float(np.linalg.norm(vel_w))
         x, y, z = pos
         self.status.content = (
             f"t = {t_s:.2f} s, drone at ({x:.2f}, {y:.2f}, {z:.2f}) m, {speed:.2f} m/s"
         )
+
+    def _draw_state(self, pos: np.ndarray, quat_wxyz: np.ndarray, setpoint: np.ndarray) -> None:
+        prims = S.drone_primitives(pos, quat_wxyz, self._beacon_top_m)
+        prims.append(S.Sphere("/setpoint", setpoint, 0.04, S.SETPOINT_RGB))
+        segs = S.path_segments(S.thin_points(np.asarray(self._flown)))
+        if len(segs):
+            prims.append(Lines("/flown", segs, S.FLOWN_RGB, 0.02))
+        place(self.scene, prims)
 
     def log_scan(self, t_s, origin_w, dirs_w, ranges_m, max_range_m) -> None:
         self.counts["log_scan"] += 1
@@ -180,6 +185,8 @@ class LiveViewer:
 
     def close(self, summary: dict) -> None:
         self.counts["close"] += 1
+        if self._last_state is not None:  # the throttle may have skipped the last states
+            self._draw_state(*self._last_state)
         self._refresh_plots()
         brief = ", ".join(
             f"{k} = {v:.3g}" if isinstance(v, float) else f"{k} = {v}"

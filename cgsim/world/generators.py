@@ -10,6 +10,9 @@ Kinds (parameters are the fields of each kind's params dataclass; every kind tak
 - ``forest``: scattered pillars.
 - ``traps``: varied dead ends and courtyards (depth, width, walls, lips, rotation drawn per
   trap) among clutter; training data for the map predictor (:mod:`cgsim.world.gen.traps`).
+- ``dead_end_family``: one U, L or courtyard per world, closed or open-backed (a share
+  ``closed_fraction`` closed), across the way from its own start to its goal
+  (:mod:`cgsim.world.gen.dead_end_family`; seed splits in :mod:`cgsim.world.families`).
 
 All kinds leave corridors, gaps and doors at least 1.2 m wide. The same (kind, seed, params)
 always gives the same map; different seeds give different layouts.
@@ -23,27 +26,32 @@ from typing import Any
 import numpy as np
 
 from cgsim.errors import ConfigError
+from cgsim.registry import Registry
 from cgsim.tables import from_table
 from cgsim.world.gen.common import MIN_GAP_M
 from cgsim.world.gen.dead_end import DeadEndParams, dead_end_endpoints, generate_dead_end
+from cgsim.world.gen.dead_end_family import DeadEndFamilyParams, generate_dead_end_family
 from cgsim.world.gen.forest import ForestParams, generate_forest
 from cgsim.world.gen.rooms import RoomsParams, generate_rooms
 from cgsim.world.gen.street_blocks import StreetBlocksParams, generate_street_blocks
 from cgsim.world.gen.traps import TrapsParams, generate_traps
 from cgsim.world.grid import OccupancyMap
 
-_GENERATORS: dict[str, tuple[Callable[[int, Any], np.ndarray], type]] = {
-    "dead_end": (generate_dead_end, DeadEndParams),
-    "street_blocks": (generate_street_blocks, StreetBlocksParams),
-    "rooms": (generate_rooms, RoomsParams),
-    "forest": (generate_forest, ForestParams),
-    "traps": (generate_traps, TrapsParams),
-}
+Generator = tuple[Callable[[int, Any], np.ndarray], type]
+"""A generator kind: ``fn(seed, params) -> (H, W) bool occupancy`` and its params dataclass."""
 
-GENERATOR_KINDS: tuple[str, ...] = tuple(_GENERATORS)
+GENERATORS: Registry[Generator] = Registry("generator kind")
+GENERATORS.register("dead_end", (generate_dead_end, DeadEndParams))
+GENERATORS.register("street_blocks", (generate_street_blocks, StreetBlocksParams))
+GENERATORS.register("rooms", (generate_rooms, RoomsParams))
+GENERATORS.register("forest", (generate_forest, ForestParams))
+GENERATORS.register("traps", (generate_traps, TrapsParams))
+GENERATORS.register("dead_end_family", (generate_dead_end_family, DeadEndFamilyParams))
+
+GENERATOR_KINDS: tuple[str, ...] = tuple(GENERATORS.names())
 """Names accepted by :func:`generate`."""
 
-PARAMS_BY_KIND: dict[str, type] = {k: v[1] for k, v in _GENERATORS.items()}
+PARAMS_BY_KIND: dict[str, type] = {k: GENERATORS.get(k)[1] for k in GENERATOR_KINDS}
 """Each kind's params dataclass (its fields are the accepted keyword parameters)."""
 
 
@@ -53,11 +61,9 @@ def generate(kind: str, seed: int, **params: object) -> OccupancyMap:
     ``params`` are read like a TOML table (:func:`cgsim.tables.from_table`): an unknown key, a
     wrong type or an out-of-range value names the field.
     """
-    if kind not in _GENERATORS:
-        raise ConfigError(f"unknown generator kind {kind!r}; known: {list(GENERATOR_KINDS)}")
+    fn, cls = GENERATORS.get(kind)
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
         raise ConfigError(f"generator {kind!r}: seed must be an integer, got {seed!r}")
-    fn, cls = _GENERATORS[kind]
     p: Any = from_table(cls, params, where=f"generator {kind!r}")
     _check_lengths_fit(kind, p, params)
     occ = fn(int(seed), p)
@@ -81,6 +87,7 @@ def _check_lengths_fit(kind: str, p: Any, given: dict[str, object]) -> None:
 
 
 __all__ = [
+    "GENERATORS",
     "GENERATOR_KINDS",
     "MIN_GAP_M",
     "PARAMS_BY_KIND",

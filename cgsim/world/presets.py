@@ -1,7 +1,8 @@
 """World presets: the TOML files in ``worlds/``, each a :class:`~cgsim.world.schema.WorldSpec`.
 
-``load_world(name)`` builds a preset by name (or any world TOML by path); see docs/worlds.md for
-every field and :mod:`cgsim.world.schema` for the schema.
+``load_world(name)`` builds a preset by name (or any world TOML by path, resolved as every config
+reference is: :meth:`cgsim.paths.PresetFolder.resolve`); see docs/worlds.md for every field and
+:mod:`cgsim.world.schema` for the schema.
 """
 
 from __future__ import annotations
@@ -10,8 +11,7 @@ import fnmatch
 from dataclasses import dataclass
 from pathlib import Path
 
-from cgsim.errors import ConfigError
-from cgsim.paths import WORLDS_DIR
+from cgsim.paths import WORLD_PRESETS
 from cgsim.world.build import build_world
 from cgsim.world.schema import WorldSpec, read_world_spec
 from cgsim.world.spec import World
@@ -31,7 +31,7 @@ class PresetInfo:
 
 def preset_names() -> list[str]:
     """Names of every preset in ``worlds/``, sorted."""
-    return [p.stem for p in sorted(WORLDS_DIR.glob("*.toml"))]
+    return WORLD_PRESETS.names()
 
 
 def match_presets(pattern: str) -> list[str]:
@@ -41,20 +41,13 @@ def match_presets(pattern: str) -> list[str]:
 
 def preset_path(name: str) -> Path:
     """The TOML file of preset ``name``; unknown names raise ConfigError listing the presets."""
-    path = WORLDS_DIR / f"{name}.toml"
-    if not path.is_file():
-        raise ConfigError(
-            f"unknown world preset {name!r}; known: {preset_names()} (or give a .toml path)"
-        )
-    return path
+    return WORLD_PRESETS.resolve(name)
 
 
-def world_spec(name_or_path: str | Path) -> WorldSpec:
-    """The spec of a preset by name (``worlds/<name>.toml``) or of a world TOML file by path."""
-    s = str(name_or_path)
-    if s.endswith(".toml") or "/" in s or "\\" in s:
-        return read_world_spec(Path(s))
-    return read_world_spec(preset_path(s))
+def world_spec(name_or_path: str | Path, relative_to: Path | None = None) -> WorldSpec:
+    """The spec of a preset by name (``worlds/<name>.toml``) or of a world TOML file by path
+    (a relative path beside ``relative_to`` first, e.g. the study that names it)."""
+    return read_world_spec(WORLD_PRESETS.resolve(name_or_path, relative_to))
 
 
 def load_world(name_or_path: str | Path) -> World:
@@ -65,7 +58,7 @@ def load_world(name_or_path: str | Path) -> World:
 def list_presets() -> list[PresetInfo]:
     """Name, family and description of every preset in ``worlds/`` (maps are not built)."""
     out = []
-    for path in sorted(WORLDS_DIR.glob("*.toml")):
+    for path in WORLD_PRESETS.files():
         spec = read_world_spec(path)
         out.append(PresetInfo(spec.name, spec.family, spec.description, path))
     return out

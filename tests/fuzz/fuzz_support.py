@@ -3,8 +3,9 @@ mutations of a valid TOML table, and a small TOML writer for the mutated tables.
 
 Settings keep the whole suite well under a minute: few examples, small inputs, a fixed seed
 (``derandomize``) so a run is repeatable, no example database written into the checkout.
-A deeper search, by hand: ``CGSIM_FUZZ_SCALE=50 pytest tests/fuzz`` runs 50x the examples with
-fresh random draws (hypothesis prints the seed that reproduces a failure).
+A deeper search, by hand: ``CGSIM_FUZZ_SCALE=50 pytest tests/fuzz -m ""`` runs 50x the examples
+with fresh random draws (hypothesis prints the seed that reproduces a failure); ``-m ""`` keeps
+the cases marked ``fuzz``, which the default run leaves out.
 """
 
 from __future__ import annotations

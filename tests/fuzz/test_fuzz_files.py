@@ -49,6 +49,7 @@ def complete_rows(raw: bytes) -> list[dict]:
     return rows
 
 
+@pytest.mark.fuzz
 @fuzz_settings(60)
 @given(ROWS, st.data())
 def test_results_files(rows, data) -> None:

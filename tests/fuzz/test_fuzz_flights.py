@@ -24,7 +24,7 @@ from cgsim.errors import CgsimError
 from cgsim.planning import load_planner_config
 from cgsim.tables import to_table
 
-pytestmark = pytest.mark.timeout(600)
+pytestmark = [pytest.mark.fuzz, pytest.mark.timeout(600)]
 
 PLANNERS = ("cn", "cg")
 WORLD_TIME_S = 3.0

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 import pytest
-from small_worlds import small_dead_end
+from support.worlds import small_dead_end, study_of_files
 
 import cgsim
 from cgsim.world.formats import save_map
@@ -17,14 +17,7 @@ from cgsim.world.presets import load_world
 pytestmark = pytest.mark.slow
 
 GOAL = (5.0, 12.0)  # 2 m east of dead_end's start (3, 12)
-TINY_WORLD = small_dead_end(time_limit_s=20.0)
-TINY_STUDY = """name = "api_tiny"
-planners = ["cn"]
-seeds = 1
-[[worlds]]
-preset = "tiny.toml"
-name = "tiny"
-"""
+TINY_WORLDS = {"tiny": small_dead_end(time_limit_s=20.0)}
 
 
 @pytest.fixture(scope="module")
@@ -85,8 +78,7 @@ def test_default_log_goes_under_the_current_folder(tmp_path, monkeypatch):
 
 
 def test_sweep_runs_a_study(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY_WORLD)
-    (tmp_path / "study.toml").write_text(TINY_STUDY)
+    study_of_files(tmp_path, "api_tiny", ["cn"], 1, TINY_WORLDS, file="study.toml")
     out = tmp_path / "rows.jsonl"
     summary = cgsim.sweep(tmp_path / "study.toml", out=out, planners=["ci"], seeds=[4])
     assert (summary.total, summary.ran, summary.errors) == (1, 1, 0)

@@ -15,20 +15,19 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from small_worlds import small_dead_end, small_forest
+from support.worlds import inline_worlds, small_dead_end, small_forest
 
 from cgsim.cli import main
-from cgsim.experiments.check_baseline import HEADER_KEY, planner_sha256
+from cgsim.experiments.check.baseline import HEADER_KEY, planner_sha256
 
 pytestmark = pytest.mark.slow
 
-WORLDS = (
-    '\n[[worlds]]\nname = "small_dead_end"\n'
-    + small_dead_end("worlds.")
-    + '\n[[worlds]]\nname = "small_forest"\n'
-    + small_forest("worlds.")
-    + '\n[[worlds]]\nname = "small_forest_hurried"\n'
-    + small_forest("worlds.", time_limit_s=2.0)
+WORLDS = inline_worlds(
+    {
+        "small_dead_end": small_dead_end("worlds."),
+        "small_forest": small_forest("worlds."),
+        "small_forest_hurried": small_forest("worlds.", time_limit_s=2.0),
+    }
 )
 STUDY = 'name = "check_tiny"\nplanners = ["cn"]\nseeds = [0]\ntime_limit_s = 30\n' + WORLDS
 HURRIED = "small_forest_hurried|cn|"

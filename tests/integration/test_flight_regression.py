@@ -23,7 +23,8 @@ import pytest
 
 from cgsim.paths import shared_maps_dir
 from cgsim.planning import ItbrGuidance, load_planner_config
-from cgsim.run.episode import EpisodeConfig, EpisodeResult, Outcome, run_episode
+from cgsim.run.episode import EpisodeConfig, run_episode
+from cgsim.run.results import EpisodeResult, Outcome
 from cgsim.world.presets import list_presets, load_world
 
 pytestmark = pytest.mark.slow

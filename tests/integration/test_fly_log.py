@@ -18,22 +18,16 @@ from cgsim.cli import main as cli_main
 from cgsim.planning.config import config_from_dict, load_planner_config
 from cgsim.record import format as F
 from cgsim.record import read_log, recover
-from cgsim.run.flight import FlightRequest, fly
+from cgsim.run.flight import FlightRequest
 from cgsim.world.presets import load_world
 
 pytestmark = pytest.mark.slow
 
-
-@pytest.fixture(scope="module")
-def flight(tmp_path_factory):
-    path = tmp_path_factory.mktemp("logs") / "oracle.mcap"
-    result, log_path = fly(FlightRequest(world="dead_end", planner="oracle", log_path=path))
-    assert log_path == path
-    return path, result, read_log(path)
+FLIGHT = FlightRequest(world="dead_end", planner="oracle")  # the `flight` fixture (conftest)
 
 
 def test_schema_names_are_foxglove(flight):
-    path, _, _ = flight
+    path = flight.path
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     schema_of = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
@@ -54,7 +48,7 @@ def test_schema_names_are_foxglove(flight):
 
 
 def test_message_counts_match_the_flight(flight):
-    path, result, log = flight
+    path, result, log = flight.path, flight.result, flight.log
     assert result.outcome.value == "goal" and result.flight_time_s > 15.0  # measured 20.4 s
     with path.open("rb") as f:
         stats = make_reader(f).get_summary()
@@ -79,7 +73,7 @@ def test_message_counts_match_the_flight(flight):
 
 
 def test_log_times_are_monotonic(flight):
-    path, _, _ = flight
+    path = flight.path
     with path.open("rb") as f:
         times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
     assert len(times) > 4000  # measured 4,707
@@ -87,7 +81,7 @@ def test_log_times_are_monotonic(flight):
 
 
 def test_metadata_reproduces_the_run(flight):
-    _, result, log = flight
+    result, log = flight.result, flight.log
     assert config_from_dict(log.meta["planner_config"]) == load_planner_config("oracle")
     world = load_world("dead_end")
     assert log.meta["world"] == "dead_end" and log.meta["planner"] == "oracle"

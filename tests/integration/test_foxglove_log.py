@@ -5,7 +5,6 @@ with their colours, and wall-clock log times; the repo's Foxglove layout names i
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -24,17 +23,14 @@ pytestmark = pytest.mark.slow
 
 LAYOUT = Path(__file__).resolve().parents[2] / "docs" / "foxglove-layout.json"
 GOAL = (5.0, 12.0)  # 2 m east of dead_end's start: a 1.5 s oracle flight
+FLIGHT = dict(world="dead_end", goal=GOAL, planner="oracle")  # `flight` (conftest): cgsim.fly
 
 
 @pytest.fixture(scope="module")
-def flight(tmp_path_factory):
-    path = tmp_path_factory.mktemp("foxglove") / "flight.mcap"
-    before_ns = time.time_ns()
-    result = cgsim.fly("dead_end", goal=GOAL, planner="oracle", log=path)
-    after_ns = time.time_ns()
-    assert result.success and result.log_path == path
+def decoded(flight):
+    """The log's (summary, messages by topic, run record), decoded with the schemas it carries."""
     factory = DecoderFactory()  # decodes protobuf with the schema each channel carries
-    with path.open("rb") as f:
+    with flight.path.open("rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         messages: dict[str, list] = {}
@@ -47,7 +43,7 @@ def flight(tmp_path_factory):
         run = F.decode_json_record(
             next(dict(m.metadata) for m in reader.iter_metadata() if m.name == F.META_RUN)
         )
-    return path, result, summary, messages, run, (before_ns, after_ns)
+    return summary, messages, run
 
 
 def _only(messages, topic):
@@ -55,8 +51,8 @@ def _only(messages, topic):
     return entry
 
 
-def test_schemas_are_foxgloves_own(flight):
-    _, _, summary, messages, _, _ = flight
+def test_schemas_are_foxgloves_own(decoded):
+    summary, messages, _ = decoded
     for topic in (F.TOPIC_WORLD_SCENE, F.TOPIC_DRONE_MODEL, F.TOPIC_PLAN):
         schema, channel, _, _ = messages[topic][0]
         official = fm.SceneUpdate.get_schema()
@@ -69,8 +65,8 @@ def test_schemas_are_foxgloves_own(flight):
     assert grid_schema.data == fm.Grid.get_schema().data
 
 
-def test_obstacles_walls_and_floor_are_cubes_at_the_first_time(flight):
-    _, result, _, messages, run, _ = flight
+def test_obstacles_walls_and_floor_are_cubes_at_the_first_time(decoded):
+    _, messages, run = decoded
     world = load_world("dead_end")
     schema, channel, message, update = _only(messages, F.TOPIC_WORLD_SCENE)
     assert channel.metadata == F.LATCHED  # latched: Foxglove keeps it whatever the playhead
@@ -108,8 +104,8 @@ def test_obstacles_walls_and_floor_are_cubes_at_the_first_time(flight):
     assert floor.size.x > x1 - x0 and floor.size.y > y1 - y0
 
 
-def test_drone_model_follows_the_drone_frame(flight):
-    _, _, _, messages, run, _ = flight
+def test_drone_model_follows_the_drone_frame(decoded):
+    _, messages, run = decoded
     _, channel, message, update = _only(messages, F.TOPIC_DRONE_MODEL)
     assert channel.metadata == F.LATCHED and message.log_time == run[F.RUN_LOG_START_KEY]
     (drone,) = update.entities
@@ -124,8 +120,9 @@ def test_drone_model_follows_the_drone_frame(flight):
     assert max(xs) - min(xs) > 1.5  # the 2 m flight east
 
 
-def test_log_times_are_the_flights_wall_clock(flight):
-    path, result, _, messages, run, (before_ns, after_ns) = flight
+def test_log_times_are_the_flights_wall_clock(flight, decoded):
+    path, result, (before_ns, after_ns) = flight.path, flight.result, flight.wall_ns
+    _, messages, run = decoded
     start = run[F.RUN_LOG_START_KEY]
     assert before_ns <= start <= after_ns  # the real start, not 1970
     poses = messages[F.TOPIC_POSE]
@@ -144,8 +141,8 @@ def test_log_times_are_the_flights_wall_clock(flight):
     assert info["end_time_s"] == pytest.approx(info["duration_s"])
 
 
-def test_grids_carry_their_colours(flight):
-    _, _, _, messages, _, _ = flight
+def test_grids_carry_their_colours(decoded):
+    _, messages, _ = decoded
     _, _, _, grid = messages["/map/context"][-1]
     names = [f.name for f in grid.fields]
     assert names == [F.GRID_FIELD_INT8, *F.GRID_COLOUR_FIELDS]
@@ -161,8 +158,8 @@ def test_grids_carry_their_colours(flight):
     assert grid.pose.position.z == grid_style.layer_height_m("context")  # above the floor
 
 
-def test_layout_names_topics_the_log_has(flight):
-    _, _, summary, _, _, _ = flight
+def test_layout_names_topics_the_log_has(decoded):
+    summary, _, _ = decoded
     layout = json.loads(LAYOUT.read_text())
     panels = layout["configById"]
     three_d = [v for k, v in panels.items() if k.startswith("3D!")]

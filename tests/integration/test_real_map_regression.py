@@ -19,7 +19,8 @@ from cgsim.errors import CgsimError
 from cgsim.experiments.config import load_sweep_config
 from cgsim.paths import shared_maps_dir
 from cgsim.planning import ItbrGuidance, load_planner_config
-from cgsim.run.episode import EpisodeConfig, EpisodeResult, Outcome, run_episode
+from cgsim.run.episode import EpisodeConfig, run_episode
+from cgsim.run.results import EpisodeResult, Outcome
 from cgsim.world.build import build_world
 from cgsim.world.presets import load_world
 

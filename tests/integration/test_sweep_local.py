@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from small_worlds import small_dead_end, small_forest
+from support.worlds import small_dead_end, small_forest, study_of_files
 
 from cgsim.experiments.config import load_sweep_config
 from cgsim.experiments.episodes import EpisodeSpec, plan_episodes
@@ -25,29 +25,16 @@ from cgsim.world.schema import MapSpec, WorldSpec
 
 pytestmark = pytest.mark.slow
 
-WORLD_A = small_dead_end(time_limit_s=25.0)
-WORLD_B = small_forest(time_limit_s=25.0)
-STUDY = """name = "tiny"
-planners = ["ci", "cn"]
-seeds = 2
-[[worlds]]
-preset = "small_a.toml"
-name = "small_a"
-[[worlds]]
-preset = "small_b.toml"
-name = "small_b"
-"""
+WORLDS = {
+    "small_a": small_dead_end(time_limit_s=25.0),
+    "small_b": small_forest(time_limit_s=25.0),
+}
 N_EPISODES = 8
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("sweep")
-    (root / "small_a.toml").write_text(WORLD_A)
-    (root / "small_b.toml").write_text(WORLD_B)
-    path = root / "tiny.toml"
-    path.write_text(STUDY)
-    return path
+    return study_of_files(tmp_path_factory.mktemp("sweep"), "tiny", ["ci", "cn"], 2, WORLDS)
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +124,7 @@ def test_failing_episode_is_recorded_and_sweep_goes_on(study):
 
 def test_bad_config_fails_before_any_episode(study, tmp_path):
     path = study.with_name("bad.toml")
-    path.write_text(STUDY.replace('["ci", "cn"]', '["ci", "nope"]'))
+    path.write_text(study.read_text().replace('["ci", "cn"]', '["ci", "nope"]'))
     out = tmp_path / "never.jsonl"
     proc = subprocess.run(
         [sys.executable, "-m", "cgsim.cli", "sweep", str(path), "--out", str(out)],
@@ -150,6 +137,7 @@ def test_bad_config_fails_before_any_episode(study, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.ray
 def test_ray_gives_the_same_outcomes(local_rows, study):
     ray = pytest.importorskip("ray", reason='Ray not installed (pip install "ray[default]")')
     out = study.with_name("ray.jsonl")

@@ -9,7 +9,7 @@ import pytest
 
 from cgsim import __version__
 from cgsim.errors import ConfigError
-from cgsim.experiments.check_baseline import (
+from cgsim.experiments.check.baseline import (
     DEFAULT_CHECKPOINT,
     HEADER_KEY,
     Provenance,

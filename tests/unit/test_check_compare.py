@@ -10,7 +10,7 @@ import copy
 import pytest
 
 from cgsim.errors import ConfigError
-from cgsim.experiments.check_compare import (
+from cgsim.experiments.check.compare import (
     BETTER,
     MISSING,
     NEW,
@@ -20,7 +20,7 @@ from cgsim.experiments.check_compare import (
     check_rows,
     compare,
 )
-from cgsim.experiments.check_config import CheckSettings, Tolerance
+from cgsim.experiments.check.config import CheckSettings, Tolerance
 
 
 def row(seed: int, outcome: str = "goal", path: float = 20.0, planner: str = "cn") -> dict:

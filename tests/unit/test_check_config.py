@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from cgsim.errors import ConfigError
-from cgsim.experiments.check_config import (
+from cgsim.experiments.check.config import (
     DEFAULT_TOLERANCES,
     Tolerance,
     check_settings,

@@ -7,10 +7,10 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from cgsim import strict_json
-from cgsim.experiments.check import CheckReport
-from cgsim.experiments.check_compare import compare
-from cgsim.experiments.check_config import CheckSettings
-from cgsim.experiments.check_output import format_text, junit_xml, write_junit
+from cgsim.experiments.check.compare import compare
+from cgsim.experiments.check.config import CheckSettings
+from cgsim.experiments.check.output import format_text, junit_xml, write_junit
+from cgsim.experiments.check.run import CheckReport
 
 
 def row(seed: int, outcome: str = "goal", path: float = 20.0) -> dict:

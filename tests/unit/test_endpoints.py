@@ -96,7 +96,13 @@ def test_every_world_preset_has_room_at_start_and_goal(name):
     check_endpoints(load_world(name), DRONE_RADIUS_M)
 
 
-@pytest.mark.parametrize("study", list_studies())
+SLOW_STUDIES = {"real_maps"}  # builds its real-map worlds
+
+
+@pytest.mark.parametrize(
+    "study",
+    [pytest.param(s, marks=pytest.mark.slow) if s in SLOW_STUDIES else s for s in list_studies()],
+)
 def test_every_shipped_study_plans(study):
     assert plan_episodes(load_sweep_config(study))
 

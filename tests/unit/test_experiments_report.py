@@ -117,6 +117,7 @@ def test_resample_holds_last_value():
     )
 
 
+@pytest.mark.slow  # draws every figure
 def test_write_report(tmp_path):
     results = tmp_path / "r.jsonl"
     results.write_text("".join(json.dumps(r) + "\n" for r in rows_fixture()))
@@ -163,6 +164,7 @@ def test_unreachable_episodes_are_counted_apart():
     assert "| cn | 3 (+2 unreachable) |" in render_tables([cn])
 
 
+@pytest.mark.slow  # draws every figure in three formats
 def test_figures_for_papers(tmp_path):
     from PIL import Image
 
@@ -191,6 +193,7 @@ def test_figures_for_papers(tmp_path):
     assert "](m_acc.svg)" in only_svg and not list((tmp_path / "svg").glob("*.png"))
 
 
+@pytest.mark.slow  # draws every figure
 def test_default_figures_are_200_dpi_png_and_svg(tmp_path):
     from PIL import Image
 

@@ -6,9 +6,8 @@ import json
 
 import pytest
 
-from cgsim.experiments.paired_table import main as paired_main
+from cgsim.commands.table import paired_main, suite_main
 from cgsim.experiments.paired_table import table as paired_table
-from cgsim.experiments.suite_table import main as suite_main
 from cgsim.experiments.suite_table import split_of
 from cgsim.experiments.suite_table import table as suite_table
 

@@ -4,7 +4,7 @@ when no path could be shorter than the bound; its stages find what one search fi
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from cgsim.planning.grid_search import (
+from cgsim.grid.search import (
     _bounded_path,
     cell_path,
     ellipse_box,

@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from cgsim.grid.fields import obstacle_distance_m
 from cgsim.planning.bspline import smooth_path, time_parametrise
 from cgsim.planning.config import BsplineConfig
-from cgsim.planning.fields import obstacle_distance_m
 from cgsim.types import GridFrame
 
 RES = 0.1

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
+from cgsim.grid.fields import obstacle_distance_m
 from cgsim.planning.collision import BoxWorld, surely_clear, sweep_points
 from cgsim.planning.field_cache import FieldCache, inflated_grid, with_start_carved
-from cgsim.planning.fields import obstacle_distance_m
 from cgsim.planning.maps import PlanningMap
 from cgsim.planning.reward import EvaluationMap
 from cgsim.planning.trajectory import PlanTrajectory, clamped_cubic_coefficients

@@ -12,10 +12,10 @@ from functools import cache
 import numpy as np
 import pytest
 
+from cgsim.grid.fields import obstacle_distance_m
 from cgsim.mapping import ContextMap, raycast_grid
 from cgsim.mapping.observation import Observation
 from cgsim.planning.config import load_planner_config
-from cgsim.planning.fields import obstacle_distance_m
 from cgsim.planning.itbr import ItbrGuidance
 from cgsim.types import Beams2D, DroneState
 from cgsim.world import generators

@@ -4,11 +4,12 @@ that uses it gives the fields a fresh cache computes, scan after scan of a growi
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy import ndimage
 
+from cgsim.grid.incremental_edt import distance_with_added, distance_with_added_in_window
 from cgsim.planning import field_cache
 from cgsim.planning.field_cache import FieldCache, inflated_grid
-from cgsim.planning.incremental_edt import distance_with_added, distance_with_added_in_window
 from cgsim.planning.maps import PlanningMap
 
 
@@ -99,7 +100,7 @@ def test_a_capped_field_is_the_capped_whole_field_and_its_windows_stay_small(mon
     """With ``obstacle_cap_m`` the cache's obstacle distance is min(exact, cap) scan after scan
     (certain and uncertain obstacles alike), and in an open hall its windows stay small where
     the exact ones span most of the grid."""
-    from cgsim.planning import incremental_edt
+    from cgsim.grid import incremental_edt
 
     windows: dict[str, list[float]] = {"capped": [], "exact": []}
     real_window = incremental_edt._window
@@ -144,6 +145,7 @@ def test_a_capped_field_is_the_capped_whole_field_and_its_windows_stay_small(mon
     assert np.array_equal(got, want_rel)
 
 
+@pytest.mark.slow  # two closed-loop flights
 def test_capping_the_obstacle_field_leaves_a_flight_unchanged(monkeypatch) -> None:
     """The planner's readers of the obstacle distance all saturate below its horizon: the same
     seeded flight, capped (as shipped) and exact, is the same flight."""
@@ -172,7 +174,7 @@ def test_the_clearance_field_is_capped_and_its_update_stays_capped() -> None:
     occ = np.zeros((n, n), bool)
     occ[10, 10:15] = True  # the hall's middle is farther than the cap from anything
     frame_cells = (n, n)
-    from cgsim.planning.fields import walled_edge_distance_m
+    from cgsim.grid.fields import walled_edge_distance_m
     from cgsim.types import GridFrame
 
     frame = GridFrame(frame_cells, 0.1, (0.0, 0.0))
@@ -195,7 +197,7 @@ def test_the_clearance_field_is_capped_and_its_update_stays_capped() -> None:
 def test_metres_redone_in_the_window_equal_the_whole_conversion() -> None:
     """``edge_distance_m_updated``: the padded window (edges included) mapped onto the unpadded
     grid, the same float32 values as converting the whole grid."""
-    from cgsim.planning.fields import edge_distance_m, edge_distance_m_updated
+    from cgsim.grid.fields import edge_distance_m, edge_distance_m_updated
 
     rng = np.random.default_rng(4)
     old = rng.uniform(0, 50, (42, 57))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cgsim.planning.fields import obstacle_distance_m
+from cgsim.grid.fields import obstacle_distance_m
 from cgsim.planning.rrt import GridPlanner
 from cgsim.types import GridFrame
 
@@ -167,6 +167,7 @@ def _dense_clearance_cells(grid: GridPlanner, a: np.ndarray, b: np.ndarray) -> f
     return float(d) if inside else 0.0
 
 
+@pytest.mark.slow  # 300 segments against a dense reference
 def test_segment_check_sees_every_blocked_cell_it_crosses_and_passes_clear_ones():
     # the sphere tracing's guarantees: a segment that keeps two cells from every invalid cell
     # centre is free; one that passes within a quarter cell of one is blocked

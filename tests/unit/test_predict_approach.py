@@ -7,7 +7,7 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from cgsim.errors import ConfigError
-from cgsim.planning.grid_search import grid_graph
+from cgsim.grid.search import grid_graph
 from cgsim.predict.approach import (
     ApproachConfig,
     ContextsConfig,

@@ -44,6 +44,7 @@ def test_study_parses_with_mixed_families():
         assert w.map.resample_m == 0.1 and w.description
 
 
+@pytest.mark.slow  # builds every real-map world
 @needs_maps
 def test_every_case_is_fair_on_its_built_world():
     for spec in load_sweep_config(STUDY_PATH).worlds:

@@ -32,6 +32,7 @@ CHILD = textwrap.dedent(
 KILL_AT_S = 2.5
 
 
+@pytest.mark.slow  # a child process flies until it is killed
 def test_sigkill_mid_flight_loses_at_most_one_second(tmp_path):
     path = tmp_path / "killed.mcap"
     child = subprocess.Popen(

@@ -13,15 +13,7 @@ from cgsim.record import format as F
 from cgsim.record.synthetic import SyntheticFlightConfig, replay_events, synthetic_events
 
 CFG = SyntheticFlightConfig(duration_s=6.0, seed=3)
-
-
-@pytest.fixture(scope="module")
-def flight(tmp_path_factory):
-    events = list(synthetic_events(CFG))
-    path = tmp_path_factory.mktemp("logs") / "flight.mcap"
-    recorder = McapRecorder(path)
-    replay_events(recorder, events)
-    return path, events, read_log(path)
+FLIGHT = CFG  # the `flight` fixture (conftest): this flight replayed into a log
 
 
 def _calls(events, name):
@@ -29,13 +21,13 @@ def _calls(events, name):
 
 
 def test_file_is_renamed_on_close(flight):
-    path, _, _ = flight
+    path = flight.path
     assert path.exists()
     assert not path.with_name(path.name + ".part").exists()
 
 
 def test_foxglove_schema_names(flight):
-    path, _, _ = flight
+    path = flight.path
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     schema_of = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
@@ -57,7 +49,7 @@ def test_foxglove_schema_names(flight):
 
 
 def test_message_counts_match_calls(flight):
-    path, events, log = flight
+    path, events, log = flight.path, flight.events, flight.log
     n_state = len(_calls(events, "log_state"))
     assert n_state == 601  # 6 s at 100 Hz, both ends
     grids = Counter(args[1] for args in _calls(events, "log_grid"))
@@ -79,7 +71,7 @@ def test_message_counts_match_calls(flight):
 
 
 def test_log_times_monotonic_per_topic(flight):
-    path, _, log = flight
+    path, log = flight.path, flight.log
     last: dict[int, int] = {}
     with path.open("rb") as f:
         for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
@@ -91,7 +83,7 @@ def test_log_times_monotonic_per_topic(flight):
 
 
 def test_states_round_trip(flight):
-    _, events, log = flight
+    events, log = flight.events, flight.log
     calls = _calls(events, "log_state")
     s = log.states
     np.testing.assert_allclose(s.t_s, [c[0] for c in calls], atol=1e-9)
@@ -105,7 +97,7 @@ def test_states_round_trip(flight):
 
 
 def test_scans_grids_plans_round_trip(flight):
-    _, events, log = flight
+    events, log = flight.events, flight.log
     scan_call = _calls(events, "log_scan")[40]  # kept scans: calls 0, 2, 4, ...
     scan = log.scans[20]
     assert scan.t_s == scan_call[0]
@@ -143,7 +135,7 @@ def test_scans_grids_plans_round_trip(flight):
 
 
 def test_metadata_reproduces_config(flight):
-    _, events, log = flight
+    events, log = flight.events, flight.log
     meta, world_map, height_m = _calls(events, "start")[0]
     for key, value in meta.items():
         assert log.meta[key] == value, key

@@ -8,7 +8,7 @@ from foxglove import messages as fm
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from cgsim.record import wire as W
-from cgsim.record.writer import heaviest
+from cgsim.record.encoders import heaviest
 
 T_NS = 12_345_678_901
 

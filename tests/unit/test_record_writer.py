@@ -116,7 +116,7 @@ def test_telemetry_is_what_json_writes():
     values json cannot write as plain numbers (nan, inf) and other lengths go through json."""
     import json
 
-    from cgsim.record.writer import _telemetry_json
+    from cgsim.record.encoders import telemetry_json as _telemetry_json
 
     rng = np.random.default_rng(5)
     cases = [

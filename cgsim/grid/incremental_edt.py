@@ -1,11 +1,10 @@
 """The Euclidean distance transform after features were added, recomputed only where it can change.
 
-A scan adds a few obstacle cells near the drone; the whole-map transform then costs ~56 ms on a
-1089 x 1331-cell house plan, ~90 % of which is spent where nothing changed. With features only
-added, the new distance is ``min(old, distance to the added cells)``, and a cell can only move if
-it lies nearer an added cell than its old distance. So the distance to the added cells is taken
-in a window round them, wide enough that every cell outside it is at least as near an old feature
-as the window is wide; outside, nothing changes. The result equals scipy's whole-map transform
+With features only added, the new distance is ``min(old, distance to the added cells)``, and a cell
+can only move if it lies nearer an added cell than its old distance. So the distance to the added
+cells is taken in a window round them, wide enough that every cell outside it is at least as near
+an old feature as the window is wide; outside, nothing changes. A scan adds a few cells near the
+drone, so the window is a small part of the grid. The result equals scipy's whole-map transform
 bit for bit (both are the square root of the same integer sum).
 """
 

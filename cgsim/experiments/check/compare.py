@@ -29,7 +29,7 @@ from cgsim.experiments.aggregate import (
     row_family,
     row_planner,
 )
-from cgsim.experiments.check_config import EPISODE_METRICS, METRICS, CheckSettings, Metric
+from cgsim.experiments.check.config import EPISODE_METRICS, METRICS, CheckSettings, Metric
 from cgsim.experiments.stats import mean_interval
 
 BETTER, WORSE, UNCHANGED = "better", "worse", "unchanged"

@@ -1,24 +1,13 @@
-"""Shortest paths on a grid of free cells: the complete planner behind RRT* and the metrics.
+"""Shortest paths on an 8-connected grid of free cells (Dijkstra over a sparse graph).
 
-RRT* with a fixed iteration budget misses narrow passages (a 0.8 m corridor with 45-degree legs
-leaves a 0.3 m band for the drone's centre once obstacles are inflated); a grid search over the
-same valid cells finds every path the grid holds. It runs when RRT* fails and, with
-``rrt.grid_check``, after every solve to check RRT*'s path; it is also the reference behind
-``shortest_path_m`` and the real-map case finder.
-
-A check only asks whether some path is shorter than one already known, so it is bounded
-(``max_cells``): a path of octile length D stays inside the ellipse with foci start and goal and
-major axis D, so the search runs on that ellipse's bounding box, leaves out the cells whose octile
-distances to start and goal add up to more than D, and stops at D. In octile length the bound is
-exact: no path it misses is shorter (``GridPlanner.grid_path`` turns a length in metres into
-cells with the octile stretch and a few spare cells).
-
-The bound a check is given, RRT*'s path, is often several times the shortest path (on a large
-house plan 906 cells against 214), and Dijkstra's work grows with the square of the bound. So
-the search runs in stages: first bounded at 1.5 times the octile distance, the bound doubled
-until the goal is found or the caller's bound is reached. Each stage is exact, so the path is
-the one a single search at the caller's bound finds (``tests/unit/test_grid_search.py``), at a
-cost set by the path rather than by the bound.
+The complete search behind RRT* (it finds the narrow passages a sampling budget misses), the
+metrics' reference path and the real-map case finder. A search for a path shorter than a known
+one is bounded (``max_cells``): such a path lies inside the ellipse with foci start and goal and
+major axis the bound, so the search runs on that ellipse's bounding box, leaves out the cells whose
+octile distances to start and goal add up to more than the bound, and stops there; in octile
+length no shorter path is missed. The bound grows in stages from 1.5 times the octile distance, so
+the cost follows the path rather than the bound given; each stage is exact, so the path is the one
+a single search at the caller's bound finds.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 The study is flown through the sweep runner (:func:`cgsim.experiments.runner.run_sweep`), or the
 rows of a sweep already flown are read, and compared with the baseline episode by episode and per
-group (:mod:`cgsim.experiments.check_compare`); ``update_baseline`` writes a new baseline instead
-(:mod:`cgsim.experiments.check_baseline`). Exit status of a check: 0 no regression, 1 regression
+group (:mod:`cgsim.experiments.check.compare`); ``update_baseline`` writes a new baseline instead
+(:mod:`cgsim.experiments.check.baseline`). Exit status of a check: 0 no regression, 1 regression
 (2, a bad input, is any CgsimError raised here).
 """
 
@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from cgsim.errors import ConfigError
-from cgsim.experiments.check_baseline import (
+from cgsim.experiments.check.baseline import (
     Baseline,
     Provenance,
     current_provenance,
@@ -23,8 +23,8 @@ from cgsim.experiments.check_baseline import (
     read_baseline,
     write_baseline,
 )
-from cgsim.experiments.check_compare import Comparison, check_rows, compare
-from cgsim.experiments.check_config import (
+from cgsim.experiments.check.compare import Comparison, check_rows, compare
+from cgsim.experiments.check.config import (
     CheckSettings,
     Tolerance,
     check_settings,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 
 from cgsim.errors import ConfigError
@@ -107,6 +108,15 @@ def parse_tolerance_option(text: str, flag: str = "--tolerance") -> dict[str, To
     return out
 
 
+class EpisodeMetrics(StrEnum):
+    """What an episode's worsened metric does to a check (``[check] episode_metrics``)."""
+
+    FAIL = "fail"
+    """An episode whose metric got worse beyond its tolerance fails the check."""
+    REPORT = "report"
+    """It is shown; only lost successes and the group metrics fail."""
+
+
 @dataclass(frozen=True)
 class ToleranceTable:
     """``[check.tolerance]``: one entry per metric; a left-out metric keeps its default."""
@@ -122,9 +132,9 @@ class CheckTable:
     """The ``[check]`` table of a study TOML (every field optional)."""
 
     tolerance: ToleranceTable = field(default_factory=ToleranceTable)
-    episode_metrics: str = setting("fail", choices=("fail", "report"))
-    """"fail": an episode whose metric got worse beyond its tolerance fails the check;
-    "report": it is shown, and only lost successes and the aggregates fail."""
+    episode_metrics: EpisodeMetrics = setting(
+        EpisodeMetrics.FAIL, choices=tuple(m.value for m in EpisodeMetrics)
+    )
     require_significance: bool = False
     """An aggregate fails only when its paired test is also significant at ``confidence``."""
     confidence: float = setting(0.95, gt=0.5, lt=1.0)
@@ -153,7 +163,7 @@ def check_settings(
     tolerances.update(overrides or {})
     return CheckSettings(
         tolerances=tolerances,
-        episode_metrics_fail=table.episode_metrics == "fail",
+        episode_metrics_fail=table.episode_metrics == EpisodeMetrics.FAIL,
         require_significance=table.require_significance,
         confidence=table.confidence,
     )

@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cgsim.experiments.check_compare import (
+from cgsim.experiments.check.compare import (
     MISSING,
     NEW,
     NO_DATA,
@@ -21,10 +21,10 @@ from cgsim.experiments.check_compare import (
     AggregateComparison,
     EpisodeComparison,
 )
-from cgsim.experiments.check_config import EPISODE_METRICS, METRICS
+from cgsim.experiments.check.config import EPISODE_METRICS, METRICS
 
 if TYPE_CHECKING:
-    from cgsim.experiments.check import CheckReport
+    from cgsim.experiments.check.run import CheckReport
 
 
 # --- the table -------------------------------------------------------------------------------

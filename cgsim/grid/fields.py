@@ -1,7 +1,8 @@
-"""Distance fields on the planning grid and fast lookups into them.
+"""Euclidean distance fields of an obstacle grid, in metres, and their windowed refresh.
 
 All fields are (H, W) arrays on the map frame ([iy, ix], row 0 = south). Distances are measured
-between cell centres (scipy's exact Euclidean distance transform) and converted to metres.
+between cell centres (scipy's exact Euclidean distance transform) and converted to metres; the
+edge fields treat the map's border as a wall, as the simulator does.
 """
 
 from __future__ import annotations
@@ -70,23 +71,3 @@ def edge_distance_m_updated(
 
 def _edge_metres(cells: np.ndarray, resolution_m: float) -> np.ndarray:
     return np.maximum(cells * resolution_m - 0.5 * resolution_m, 0.0).astype(np.float32)
-
-
-def disk_in_window(
-    center_cell: tuple[int, int], radius_cells: float, window: tuple[slice, slice]
-) -> np.ndarray:
-    """The part of that disk inside ``window`` (rows, cols): a bool array of the window's
-    shape."""
-    ix, iy = center_cell
-    gy, gx = np.mgrid[window]
-    return (gx - ix) ** 2 + (gy - iy) ** 2 <= radius_cells**2
-
-
-def disk_window(
-    shape: tuple[int, int], center_cell: tuple[int, int], radius_cells: float
-) -> tuple[slice, slice]:
-    """(rows, cols) of the grid that hold every cell of that disk."""
-    h, w = shape
-    ix, iy = center_cell
-    r = int(np.ceil(radius_cells))
-    return slice(max(0, iy - r), min(h, iy + r + 1)), slice(max(0, ix - r), min(w, ix + r + 1))

@@ -1,0 +1,186 @@
+"""`cgsim report --tables`: the results page, regenerated from results files, checked by hand.
+
+The results file is written by the project's own writer (``ResultsWriter``) with rows in the
+format a sweep worker writes; every number on the page is computed here again from the rows.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from pathlib import Path
+
+import pytest
+
+from cgsim.cli import main
+from cgsim.errors import CgsimError
+from cgsim.experiments.results import ResultsWriter
+from cgsim.experiments.results_page import results_page, write_results_page
+
+T_975_2 = 4.302652729911275
+"""Student t quantile 0.975 at 2 degrees of freedom (three episodes per group)."""
+WILSON_3_OF_3 = (0.4385, 1.0)
+"""Wilson 95 % interval of 3 successes in 3 (z = 1.96): [0.4385, 1]."""
+
+
+def _row(planner: str, seed: int, path_m: float, time_s: float, spl: float) -> dict:
+    """A results row as ``cgsim.experiments.worker.run_episode_row`` writes it."""
+    world = "small_dead_end"
+    key = f"{world}|{planner}|seed={seed}|ic=0|0123abcd"
+    return {
+        "version": 1,
+        "key": key,
+        "config": {
+            "study": "demo",
+            "world": world,
+            "world_spec": {"name": world, "family": "dead_end"},
+            "planner": planner,
+            "seed": seed,
+            "initial_context_fraction": 0.0,
+            "sensor": "planar_360",
+            "family": "dead_end",
+        },
+        "status": "ok",
+        "outcome": "goal",
+        "summary": {
+            "world": world,
+            "planner": planner,
+            "seed": seed,
+            "success": True,
+            "outcome": "goal",
+            "path_length_m": path_m,
+            "flight_time_s": time_s,
+            "explored_area_m2": 100.0,
+            "min_clearance_m": 0.4,
+            "final_dist_to_goal_m": 0.2,
+            "shortest_path_m": 9.0,
+            "shortest_path_reason": None,
+            "spl": spl,
+            "n_replans": 100,
+            "n_guidance_warnings": 0,
+            "ess_median": 18.0,
+            "m_acc_unobserved": 0.98,
+            "m_acc_map": 0.99,
+            "wall_time_s": 1.0,
+            "real_time_factor": 10.0,
+        },
+        "series": {"t_s": [0.0, 1.0], "n_eff": [0.0, 0.5]},
+        "flown_path_xy": [[2.0, 6.0], [10.0, 6.0]],
+        "log": None,
+        "error": None,
+        "host": "test",
+        "pid": 1,
+        "wall_time_s": 1.0,
+        "finished_at": "2025-01-01T00:00:00",
+    }
+
+
+CN = [(10.0, 11.0, 0.9), (12.0, 13.0, 0.8), (14.0, 15.0, 0.7)]
+"""(path m, flight time s, SPL) of seeds 0, 1, 2; cg flies each 1 m shorter with SPL + 0.05."""
+CG = [(path - 1.0, time_s, spl + 0.05) for path, time_s, spl in CN]
+
+
+@pytest.fixture
+def results(tmp_path: Path) -> Path:
+    path = tmp_path / "demo.jsonl"
+    with ResultsWriter(path) as writer:
+        for planner, flights in (("cn", CN), ("cg", CG)):
+            for seed, (path_m, time_s, spl) in enumerate(flights):
+                writer.append(_row(planner, seed, path_m, time_s, spl))
+    return path
+
+
+def _t_interval(values: list[float], digits: int = 2) -> str:
+    n = len(values)
+    mean = sum(values) / n
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    half = T_975_2 * sd / math.sqrt(n)
+    return f"{mean:.{digits}f} [{mean - half:.{digits}f}, {mean + half:.{digits}f}]"
+
+
+def _cells(text: str, heading: str) -> list[str]:
+    """The cells of the first data row of the table under ``heading``."""
+    block = text.split(heading + "\n\n", 1)[1]
+    line = block.splitlines()[2]
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_tables_match_a_hand_computation(results: Path) -> None:
+    text = results_page([results])
+    cn = _cells(text, "### cn")
+    success = f"100% [{100 * WILSON_3_OF_3[0]:.0f}, {100 * WILSON_3_OF_3[1]:.0f}]"
+    assert cn[:3] == ["dead_end", "3", success]
+    assert cn[3] == _t_interval([p for p, _, _ in CN]) == "12.00 [7.03, 16.97]"
+    # SPL 0.8 +- 0.248: the interval is clipped to [0, 1]
+    assert cn[4] == "0.80 [0.55, 1.00]"
+    assert cn[5] == _t_interval([t for _, t, _ in CN]) == "13.00 [8.03, 17.97]"
+    cg = _cells(text, "### cg")
+    assert cg[3] == _t_interval([p for p, _, _ in CG]) == "11.00 [6.03, 15.97]"
+    assert cg[4] == "0.85 [0.60, 1.00]"
+    paired = _cells(text, "### cg against cn, paired")
+    assert paired[:6] == ["dead_end", "3", "3/3", "3/3", "12.0", "11.0"]
+    # every pair 1 m shorter: -1 of cn's 12 m mean is -8.3 %; SPL + 0.05 in every pair
+    assert paired[6] == "-1.00 [-1.00, -1.00] (-8.3 %)"
+    assert paired[7] == "0.050 [0.050, 0.050]"
+    assert paired[8:] == ["–", "–"]  # no cg_truth or oracle flights
+
+
+def test_the_page_says_the_command_that_regenerates_it(results: Path, tmp_path: Path) -> None:
+    out = tmp_path / "docs" / "results.md"
+    assert main(["report", "--tables", str(results), "--out", str(out)]) == 0
+    first = out.read_text().splitlines()[0]
+    assert first.startswith("<!-- GENERATED by `") and "do not edit" in first
+    command = first.split("`")[1]
+    assert command == shlex.join(["cgsim", "report", "--tables", str(results), "--out", str(out)])
+    before = out.read_text()
+    out.unlink()
+    assert main(shlex.split(command)[1:]) == 0  # the header's command writes the same page
+    assert out.read_text() == before
+    assert write_results_page([results], out).read_text() == before
+
+
+def test_one_section_per_results_file(results: Path, tmp_path: Path) -> None:
+    other = tmp_path / "other.jsonl"
+    with ResultsWriter(other) as writer:
+        writer.append(_row("oracle", 0, 9.0, 10.0, 1.0))
+    text = results_page([results, other])
+    assert text.count("\n## demo\n") == 2 and "`other.jsonl`: 1 episodes" in text
+    assert text.count("against cn, paired") == 1  # no cn in the second file: nothing to pair
+
+
+@pytest.mark.parametrize(
+    "content, words",
+    [
+        (None, ["results file not found"]),
+        ('{"key": "a", "status": "ok"}\nnot json\n{"key": "b"}\n', ["line 2"]),
+        ("", ["no result rows"]),
+    ],
+)
+def test_a_bad_file_is_one_line_naming_it(tmp_path, capsys, content, words) -> None:
+    bad = tmp_path / "bad.jsonl"
+    if content is not None:
+        bad.write_text(content)
+    with pytest.raises(CgsimError) as err:
+        results_page([bad])
+    assert str(bad) in str(err.value) and "\n" not in str(err.value)
+    assert main(["report", "--tables", str(bad)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("cgsim report: error:")
+    assert str(bad) in lines[0] and all(w in lines[0] for w in words)
+
+
+def test_a_bad_row_names_file_row_and_field(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.jsonl"
+    row = _row("cn", 0, 10.0, 11.0, 0.9)
+    row["summary"]["flight_time_s"] = "long"
+    with ResultsWriter(bad) as writer:
+        writer.append(row)
+    with pytest.raises(CgsimError, match=r"bad\.jsonl: row .*'summary\.flight_time_s' = 'long'"):
+        results_page([bad])
+
+
+def test_tables_refuse_contradicting_options(results: Path, capsys) -> None:
+    assert main(["report", str(results), "--tables", str(results)]) == 2
+    assert "contradict" in capsys.readouterr().err
+    assert main(["report", "--tables", str(results), "--dpi", "100"]) == 2
+    assert "--dpi" in capsys.readouterr().err
