@@ -201,7 +201,7 @@ class GridFrame:
 
 
 class LoggedPlan(Protocol):
-    """The part of one replan the loop hands to the recorders (e.g. ``planning.itbr.ItbrPlan``)."""
+    """The part of one replan the loop hands to the recorders (e.g. ``planning.plan.ItbrPlan``)."""
 
     mean_path_w: np.ndarray  # (M, 3) m, the default policy's mean path
     samples_w: np.ndarray  # (L, H, 3) m, sampled trajectories

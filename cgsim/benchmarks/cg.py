@@ -1,5 +1,6 @@
-"""Context-generative planner speed: is a whole ``cg`` flight at least 3x faster than real time on
-one CPU thread, and one prediction window (K = 4) at most 200 ms?
+"""Context-generative planner speed: is a whole ``cg`` flight (fused belief, and with route
+consensus) at least 3x faster than real time on one CPU thread, and one prediction window (K = 4)
+at most 200 ms?
 
 Parts (medians over ``repeats``):
 - ``cg_flight``: a full closed-loop flight (MuJoCo physics at 500 Hz, scans, ITBR at 10 Hz with
@@ -7,6 +8,8 @@ Parts (medians over ``repeats``):
   seed 0: flight time, wall and CPU time, real-time factor by wall time and by CPU time (the
   one to read on a shared machine; target >= 3), number of predictions and mean time per
   prediction, planner time;
+- ``cg_consensus_flight``: the same with the ``cg_consensus`` preset (route consensus over the
+  samples, 8 sampler steps), with its number of decisions and mean time per decision;
 - ``cn_flight``: the same flight with the context-neutral preset, for the cost of prediction;
 - ``prediction``: one 64x64 window with K = 4 on the context seen from a few scans, with the
   ``cg`` preset's provider options (window, K, sampler steps; target <= 200 ms).
@@ -40,8 +43,12 @@ def _flight(planner: str) -> dict[str, Any]:
     cpu0 = time.process_time()
     result = run_episode(world, guidance, EpisodeConfig(seed=SEED), planner_name=planner)
     cpu_s = time.process_time() - cpu0
+    from cgsim.planning.consensus import ConsensusBelief
+
     provider = guidance.provider
     cg = provider if isinstance(provider, ContextGenerativeProvider) else None
+    consensus = cg.belief if cg and isinstance(cg.belief, ConsensusBelief) else None
+    decisions = consensus.n_decisions if consensus else 0
     return {
         "outcome": result.outcome.value,
         "flight_time_s": result.flight_time_s,
@@ -53,6 +60,10 @@ def _flight(planner: str) -> dict[str, Any]:
         "n_predictions": cg.n_predictions if cg else 0,
         "prediction_s_mean": cg.mean_prediction_time_s() if cg else 0.0,
         "path_length_m": result.path_length_m,
+        "n_decisions": decisions,
+        "decision_s_mean": consensus.decision_time_s / decisions
+        if consensus and decisions
+        else 0.0,
     }
 
 
@@ -105,6 +116,7 @@ def run(repeats: int = 3) -> dict[str, Any]:
 
     torch.set_num_threads(THREADS)
     cg = _median_of([_flight("cg") for _ in range(repeats)])
+    consensus = _median_of([_flight("cg_consensus") for _ in range(repeats)])
     cn = _median_of([_flight("cn") for _ in range(repeats)])
     return {
         "world": WORLD,
@@ -112,11 +124,15 @@ def run(repeats: int = 3) -> dict[str, Any]:
         "repeats": repeats,
         "threads": THREADS,
         "cg_flight": cg,
+        "cg_consensus_flight": consensus,
         "cn_flight": cn,
         "prediction": _prediction(repeats),
         "target_real_time_factor": TARGET_REAL_TIME_FACTOR,
         "ratio_real_time_factor_to_target": round(
             cg["real_time_factor_cpu"] / TARGET_REAL_TIME_FACTOR, 3
+        ),
+        "consensus_ratio_real_time_factor_to_target": round(
+            consensus["real_time_factor_cpu"] / TARGET_REAL_TIME_FACTOR, 3
         ),
         "target_prediction_s": TARGET_PREDICTION_S,
         "cg_wall_over_cn_wall": round(cg["wall_s"] / max(cn["wall_s"], 1e-9), 3),

@@ -1,6 +1,6 @@
 """`cgsim bench large`: whole ``cn`` flights on large planning grids, on one core.
 
-Small maps fly at 10-15x real time; a large grid is slower wherever a replan still passes over
+A large grid flies slower than a small one wherever a replan still passes over
 all of it (the float32 planning layers, the context's layers, the caches' comparisons) or an
 update's window grows with the free space (the RRT* clearance). The cases:
 

@@ -1,7 +1,7 @@
 """Sweep throughput: episodes per minute with 1 and 2 local workers, and the speed-up.
 
 The episodes are 12 real flights of the default world (`dead_end`, CN planner, seeds 0-11;
-~28 s of flight, ~1.5 s of CPU each: episodes as a study flies them, so that the pool's per-episode
+~28 s of flight each: episodes as a study flies them, so that the pool's per-episode
 overhead weighs as much as it does in a real sweep). Two
 numbers per worker count: steady state (from a warm pool: every worker started and imported
 the flight stack) and end to end (pool start-up included, as a user's sweep sees it).

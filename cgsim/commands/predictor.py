@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
+import tomllib
 
 from cgsim import strict_json
 from cgsim.errors import ConfigError
@@ -45,6 +47,38 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--out", default="logs/predictor_eval", help="output folder")
     e.add_argument("--checkpoint", help="checkpoint to evaluate (default: the committed one)")
     e.add_argument(
+        "--predictor",
+        help="with --probe decision: the predictor to probe (a name of cgsim.predict's registry, "
+        "references included: truth, completion; default diffusion)",
+    )
+    e.add_argument(
+        "--predictor-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        type=_option,
+        help="with --probe decision: a keyword argument of the predictor (repeatable; the value "
+        "read as a TOML value), e.g. --predictor-option min_sensed_cells=20",
+    )
+    e.add_argument(
+        "--worlds",
+        type=int,
+        help="with --probe decision: how many of the dead-end family's test worlds (default 40)",
+    )
+    e.add_argument(
+        "--probe-reach-m",
+        type=float,
+        help="with --probe decision: predicted walls count only within this many metres of an "
+        "observed cell, as the planner's predicted_reach_m (default 0: everywhere)",
+    )
+    e.add_argument(
+        "--probe-windows",
+        type=int,
+        choices=[1, 2],
+        help="with --probe decision: windows predicted at each probe point, as the cg "
+        "provider's n_windows (default 1, as planners/cg.toml)",
+    )
+    e.add_argument(
         "--tiles", type=int, default=100, help="validation tiles per family (real, generated)"
     )
     e.add_argument("--k", type=int, default=4, help="samples per prediction")
@@ -63,16 +97,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     e.add_argument(
         "--probe",
-        choices=["approach"],
+        choices=["approach", "decision"],
         help="instead of the tile scores: 'approach' = unseen dead-end walls predicted 2-4 m "
-        "before the mouth, with precision (writes OUT/approach_probe.json)",
+        "before the mouth, with precision (writes OUT/approach_probe.json); 'decision' = the "
+        "share of samples whose plan avoids a closed structure of the dead-end family's test "
+        "worlds, and an open one (a false alarm), 1-4 m before the mouth (writes "
+        "OUT/decision_probe.json and .md)",
     )
     e.add_argument(
         "--probe-distances",
         type=_distances,
-        help="with --probe approach: comma-separated metres before the mouth where the "
-        "contexts stop (default 4,3,2; 0 = at the mouth, negative = inside the trap), "
-        "e.g. --probe-distances=0,-1",
+        help="with --probe approach or decision: comma-separated metres before the mouth where "
+        "the contexts stop (approach: default 4,3,2, 0 = at the mouth, negative = inside the "
+        "trap, e.g. --probe-distances=0,-1; decision: default 1,2,3,4, >= 0)",
     )
     e.add_argument(
         "--probe-range-m",
@@ -92,6 +129,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="after the inner checks pass, (re)write FILE.sha256 from the file's bytes",
     )
     c.set_defaults(func=_checksum)
+
+
+def _option(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value  # a bare word: a string
+    return key.strip(), parsed
 
 
 def _distances(text: str) -> tuple[float, ...]:
@@ -145,8 +193,17 @@ def _eval(args: argparse.Namespace) -> int:
         ("--probe-distances", args.probe_distances),
         ("--probe-range-m", args.probe_range_m),
     ):
-        if value is not None and args.probe != "approach":
-            raise ConfigError(f"{flag} needs --probe approach")
+        if value is not None and args.probe is None:
+            raise ConfigError(f"{flag} needs --probe approach or --probe decision")
+    for flag, value in (
+        ("--predictor", args.predictor),
+        ("--predictor-option", args.predictor_option or None),
+        ("--worlds", args.worlds),
+        ("--probe-reach-m", args.probe_reach_m),
+        ("--probe-windows", args.probe_windows),
+    ):
+        if value is not None and args.probe != "decision":
+            raise ConfigError(f"{flag} needs --probe decision")
     if args.probe_range_m is not None and not (
         math.isfinite(args.probe_range_m) and args.probe_range_m > 0
     ):
@@ -170,6 +227,8 @@ def _eval(args: argparse.Namespace) -> int:
         )
         print(strict_json.dumps(report["all"], indent=2))
         return 0
+    if args.probe == "decision":
+        return _decision_probe(args)
     cfg = EvalConfig(
         out_dir=args.out,
         checkpoint=args.checkpoint,
@@ -181,6 +240,30 @@ def _eval(args: argparse.Namespace) -> int:
     )
     report = run_eval(cfg)
     print(strict_json.dumps(report["summary"], indent=2))
+    return 0
+
+
+def _decision_probe(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from cgsim.predict.probe_decision import DecisionProbeConfig, decision_table, run_decision_probe
+
+    given = {"worlds": args.worlds, "reach_m": args.probe_reach_m, "n_windows": args.probe_windows}
+    cfg = DecisionProbeConfig(k=args.k, **{k: v for k, v in given.items() if v is not None})
+    if args.probe_distances is not None:
+        cfg = replace(cfg, distances_m=args.probe_distances)
+    if args.probe_range_m is not None:
+        cfg = replace(cfg, approach=replace(cfg.approach, max_range_m=args.probe_range_m))
+    report = run_decision_probe(
+        args.predictor or "diffusion",
+        args.checkpoint,
+        dict(args.predictor_option),
+        cfg,
+        args.out,
+        sampler_steps=args.sampler_steps,
+    )
+    print(strict_json.dumps(report["summary"], indent=2))
+    print(decision_table(report), file=sys.stderr)
     return 0
 
 

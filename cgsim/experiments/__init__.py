@@ -2,7 +2,9 @@
 plots; :mod:`cgsim.experiments.check` compares a sweep's outcomes with a baseline.
 
 Names are imported lazily so a spawned sweep worker can pin its compute threads before numpy or
-torch load (see :mod:`cgsim.experiments.worker`).
+torch load (see :mod:`cgsim.experiments.worker`). No export shares its name with a submodule
+(importing the submodule would rebind it): the per-group statistics are
+``cgsim.experiments.aggregate.aggregate``.
 """
 
 from __future__ import annotations
@@ -21,7 +23,6 @@ _EXPORTS = {
     "run_sweep": "runner",
     "read_rows": "results",
     "latest_rows": "results",
-    "aggregate": "aggregate",
     "write_report": "report",
     "ReportConfig": "report",
     "write_results_page": "results_page",

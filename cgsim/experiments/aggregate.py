@@ -15,7 +15,7 @@ from cgsim.experiments.stats import EMPTY, Estimate, MeanMethod, mean_interval, 
 PLANNER_ORDER = ("ci", "cn", "cg", "oracle")
 UNREACHABLE = "unreachable"
 """The outcome of an episode whose goal the true map does not connect to its start: not flown,
-so it is counted apart and enters no rate or mean (``cgsim.run.episode.Outcome``)."""
+so it is counted apart and enters no rate or mean (``cgsim.run.results.Outcome``)."""
 
 
 METRIC_RANGE: dict[str, tuple[float, float]] = {

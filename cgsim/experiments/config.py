@@ -3,7 +3,8 @@
 A study is the grid worlds x planners x seeds x initial-context fractions. Its ``[[worlds]]``
 entries are world specs (:class:`~cgsim.world.schema.WorldSpec`, the schema of ``worlds/*.toml``),
 or references to presets by name, glob or TOML path that may override ``name``, ``family``,
-``description`` and ``time_limit_s``. The file is read by the package's one table reader
+``description`` and ``time_limit_s``, or a run of seeded worlds of a family, each with its own
+start and goal (:class:`FamilyEntry`). The file is read by the package's one table reader
 (:func:`cgsim.tables.from_table`, into :class:`StudyTable`) and every world is resolved to its
 spec here; whether a planner exists, and whether each world builds, is checked at plan time
 (:mod:`cgsim.experiments.episodes`).
@@ -19,6 +20,8 @@ from typing import Any
 from cgsim.errors import ConfigError
 from cgsim.paths import STUDIES
 from cgsim.tables import from_table, read_toml, setting
+from cgsim.world.families import DEAD_END_FAMILY, FAMILY_SEEDS, family_world_spec
+from cgsim.world.gen.dead_end_family import dead_end_family_world
 from cgsim.world.presets import match_presets, preset_names, world_spec
 from cgsim.world.schema import WorldSpec, spec_from_table
 
@@ -57,6 +60,19 @@ class PresetEntry:
     """Not with a glob (each match keeps its preset name)."""
     family: str | None = None
     description: str | None = None
+    time_limit_s: float | None = setting(None, gt=0)
+
+
+@dataclass(frozen=True)
+class FamilyEntry:
+    """A ``[[worlds]]`` entry of ``count`` seeded worlds of a family from seed ``first_seed``,
+    each with its own start and goal (``cgsim.world.families``), e.g. ``{ family =
+    "dead_end_family", first_seed = 6000, count = 40 }``; their report family is the family's
+    name with ``_closed`` or ``_open``."""
+
+    family: str = setting(DEAD_END_FAMILY, choices=(DEAD_END_FAMILY,))
+    first_seed: int = setting(0, ge=0)
+    count: int = setting(1, ge=1, le=MAX_SEEDS)
     time_limit_s: float | None = setting(None, gt=0)
 
 
@@ -142,6 +158,8 @@ def _parse_worlds(
         where = f"worlds[{i}]"
         if "preset" in raw:
             specs, globbed = _preset_entry(raw, source, where)
+        elif "first_seed" in raw:
+            specs, globbed = _family_entry(raw, source, where), False
         else:
             specs, globbed = [spec_from_table(raw, source, where, source=source)], False
         (from_globs if globbed else explicit).extend(specs)
@@ -160,6 +178,27 @@ def _parse_worlds(
             spec = dataclasses.replace(spec, time_limit_s=time_limit_s)
         out.append(spec)
     return out
+
+
+def _family_entry(raw: dict[str, Any], source: str, where: str) -> list[WorldSpec]:
+    entry = from_table(FamilyEntry, raw, source, where)
+    split = FAMILY_SEEDS[entry.family]
+    seeds = range(entry.first_seed, entry.first_seed + entry.count)
+    outside = [s for s in (seeds[0], seeds[-1]) if s not in split.test]
+    if outside:
+        raise ConfigError(
+            f"{source}: {where}: seeds {seeds.start}..{seeds.stop - 1} of {entry.family!r} leave "
+            f"its test seeds {split.test.start}..{split.test.stop - 1}: studies fly test seeds only"
+        )
+    specs = []
+    for seed in seeds:
+        closed = dead_end_family_world(seed).closed
+        spec = family_world_spec(seed)
+        label = f"{entry.family}_{'closed' if closed else 'open'}"
+        specs.append(
+            dataclasses.replace(spec, family=label, time_limit_s=entry.time_limit_s, source=source)
+        )
+    return specs
 
 
 def _preset_entry(raw: dict[str, Any], source: str, where: str) -> tuple[list[WorldSpec], bool]:

@@ -7,8 +7,12 @@ drone and towards the goal:
 - observed cells: occupancy 0 / 1 from the *current* context, reliability 1 (they always win);
 - unobserved cells some window predicted: the belief's value, kept until the cell is observed
   (``belief = "fused"``: blended probabilities, an obstacle at ``confidence_threshold``;
-  ``"sample"``: a committed completion); reliability ``reliability_max`` times the fraction of the K
-  samples that agree with that value (a predicted obstacle no sample backs is worth nothing);
+  ``"sample"``: a committed completion; ``"consensus"``: the walls of the samples that keep the
+  route most of them keep open, :mod:`cgsim.planning.consensus`, decided again at each prediction,
+  after a move of ``consensus_move_m`` or when an observed obstacle enters the chosen route);
+  reliability ``reliability_max`` times the fraction of the K samples that agree with that value
+  (for consensus, that block the way the wall blocks; a predicted obstacle no sample backs is
+  worth nothing); only within the reach cap (``predicted_reach_m``, by default the model's);
 - unobserved cells no window has covered yet: free with reliability 0, as for ``cn``.
 
 Keeping ``reliability_max`` below 0.5 keeps predicted obstacles out of the planner's "certain"
@@ -24,25 +28,28 @@ Planning never imports MuJoCo; torch loads only with the diffusion predictor.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from cgsim.errors import ConfigError
-from cgsim.grid.incremental_edt import distance_with_added_in_window
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
+from cgsim.paths import DATA_DIR
 from cgsim.planning.cg_belief import Belief, FusedBelief, OnlineCalibration, SampleBelief
+from cgsim.planning.cg_reach import ReachField, model_reach_m
+from cgsim.planning.consensus import ConsensusBelief
 from cgsim.planning.maps import PlanningMap
 from cgsim.planning.providers import PROVIDERS
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
 from cgsim.predict.registry import predictor_names, reference_names
 from cgsim.tables import Checked, from_table, setting
+from cgsim.types import GridFrame
 from cgsim.world.spec import World
 
 CALIBRATION_BINS = 10
@@ -50,6 +57,17 @@ CALIBRATION_BINS = 10
 
 _PREDICTORS: dict[tuple[str, tuple], MapPredictor] = {}
 """Predictors loaded in this process, reused across flights (a sweep worker flies many)."""
+
+
+class BeliefMode(StrEnum):
+    """How predictions persist and become the planning map's walls (``belief``)."""
+
+    FUSED = "fused"
+    """Blended per-cell probabilities, an obstacle at ``confidence_threshold``."""
+    SAMPLE = "sample"
+    """One committed completion: the new sample most consistent with it, window by window."""
+    CONSENSUS = "consensus"
+    """Route consensus over the K sample layers (``cgsim.planning.consensus``)."""
 
 
 @dataclass
@@ -67,11 +85,10 @@ class CgProviderConfig(Checked):
     """Keyword arguments of the predictor (e.g. ``path`` of a diffusion checkpoint)."""
     k: int = setting(4, ge=1)
     """Samples per prediction (their agreement is the reliability of predicted cells)."""
-    belief: Literal["sample", "fused"] = setting("fused", choices=("sample", "fused"))
-    """How predictions persist over the world (``cgsim.planning.cg_belief``): ``"fused"``
-    blended probabilities, ``"sample"`` a committed completion (the new sample most consistent
-    with it replaces it window by window). ``fused`` flew better on the dead ends with the
-    shipped predictor (docs/cg.md)."""
+    belief: BeliefMode = setting(BeliefMode.FUSED, choices=tuple(m.value for m in BeliefMode))
+    """How predictions persist over the world and become walls (:class:`BeliefMode`): ``fused``
+    (``cgsim.planning.cg_belief``) flew better on the dead ends with the shipped predictor than
+    ``sample`` (docs/cg.md); ``consensus`` decides on routes (``cgsim.planning.consensus``)."""
     fusion_weight: float = setting(0.5, gt=0, le=1)
     """``belief = "fused"``: weight of the newest prediction on cells predicted before."""
     repredict_area_m2: float = setting(6.0, ge=0)
@@ -98,10 +115,19 @@ class CgProviderConfig(Checked):
     reliability_max: float = setting(0.45, ge=0, le=1)
     """Reliability of a predicted cell all K samples agree on (< 0.5: never a certain obstacle);
     it scales with the fraction that agree."""
-    predicted_reach_m: float = setting(0.0, ge=0, le=1000)
-    """Predicted obstacles count only within this distance of an observed cell (0: everywhere).
-    Off by default; an experiment against the belief filling large unseen areas with the
-    predictor's prior (docs/cg.md, courtyard 6)."""
+    predicted_reach_m: float | None = setting(None, ge=0, le=1000)
+    """Predicted obstacles count only within this distance of an observed cell (0: everywhere);
+    None: the model's (:func:`model_reach_m`: a checkpoint's card, 1 m for the shipped one;
+    references and baselines 0)."""
+    consensus_open_fraction: float = setting(0.75, gt=0, le=1)
+    """``belief = "consensus"``: a route counts as open when at least this fraction of the K
+    samples keep it open (K = 4: 3); the shortest such route is chosen."""
+    consensus_move_m: float = setting(1.0, gt=0)
+    """``belief = "consensus"``: decide again, between predictions, once the drone has moved
+    this far from where the last decision was taken."""
+    route_inflation_m: float = setting(0.25, gt=0)
+    """``belief = "consensus"``: obstacle inflation of the candidate routes' search and open
+    test: the planner's ``safety.drone_radius_m + rrt.inflation_margin_m`` (0.1 + 0.15)."""
     seed: int = setting(0, ge=0, le=2**64 - 1)
     """Seed of the predictor's sampling (each flight restarts from it: flights are repeatable)."""
 
@@ -144,7 +170,10 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = -np.inf
         self._context: ContextMap | None = None
         self._within_reach: np.ndarray | bool = True
-        self._reach = ReachField(self.config.predicted_reach_m)
+        reach = self.config.predicted_reach_m
+        self.reach_m = model_reach_m(self.predictor) if reach is None else reach
+        """The reach cap in force (the preset's, or the model's)."""
+        self._reach = ReachField(self.reach_m)
         self._layers: tuple[Belief, int, np.ndarray, np.ndarray] | None = None
 
     def reset(self, world: World) -> None:
@@ -158,7 +187,7 @@ class ContextGenerativeProvider:
         self._area_at_prediction_m2 = -np.inf
         self._context = None
         self._within_reach = True
-        self._reach = ReachField(self.config.predicted_reach_m)
+        self._reach = ReachField(self.reach_m)
         self._layers = None
 
     # --- PlanningMapProvider ------------------------------------------------------------------
@@ -170,6 +199,7 @@ class ContextGenerativeProvider:
         belief = self.belief
         assert belief is not None
         belief.observe(ctx.known, ctx.occupied)
+        self._decide_routes(observation, world)
         obstacles, soft = self._belief_layers(belief)
         known = ctx.known
         predicted = belief.predicted & ~known & self._within_reach
@@ -216,9 +246,23 @@ class ContextGenerativeProvider:
         elapsed = observation.t_s - pred.t_s
         return grown >= self.config.repredict_area_m2 or elapsed >= self.config.repredict_period_s
 
+    def _decide_routes(self, observation: Observation, world: World) -> None:
+        """``belief = "consensus"``: a new route decision when one is due (a prediction, a move
+        of ``consensus_move_m``, an observed obstacle in the chosen route's corridor)."""
+        belief, ctx = self.belief, observation.context
+        drone_xy = np.asarray(observation.last_scan.origin_xy, float)
+        if isinstance(belief, ConsensusBelief) and belief.due(drone_xy, ctx.occupied):
+            frame = GridFrame(ctx.shape, ctx.resolution_m, ctx.origin_xy)
+            usable = ~ctx.known & self._within_reach
+            goal_xy = np.asarray(world.goal_xy, float)
+            inflation = self.config.route_inflation_m
+            belief.decide(ctx.occupied, usable, frame, inflation, drone_xy, goal_xy)
+
     def _new_belief(self, shape: tuple[int, int]) -> Belief:
         cfg = self.config
-        if cfg.belief == "fused":
+        if cfg.belief == BeliefMode.CONSENSUS:
+            return ConsensusBelief(shape, cfg.k, cfg.consensus_open_fraction, cfg.consensus_move_m)
+        if cfg.belief == BeliefMode.FUSED:
             calibration = (
                 OnlineCalibration(CALIBRATION_BINS, cfg.calibration_prior_cells)
                 if cfg.calibrate
@@ -242,6 +286,7 @@ class ContextGenerativeProvider:
             compute_s += time.perf_counter() - tick
             belief.update(p, known)
         self._within_reach = self._reach.mask(ctx)
+        self._decide_routes(observation, world)  # the logged agreement is the new decision's
         prob = np.where(known, ctx.occupied, belief.occupancy()).astype(np.float32)
         self.last_prediction = CgPrediction(
             index=self.n_predictions,
@@ -255,39 +300,6 @@ class ContextGenerativeProvider:
         self.n_predictions += 1
         self.prediction_time_s += compute_s
         self._area_at_prediction_m2 = ctx.explored_area_m2
-
-
-class ReachField:
-    """The cells within ``reach_m`` of an observed cell, kept as the context grows.
-
-    The test is ``distance * resolution <= reach_m`` on the distance transform of the unobserved
-    cells (:meth:`ContextMap.distance_to_observed_m`). Observed cells only ever grow, so the
-    transform is updated in a window round the newly observed ones
-    (:mod:`cgsim.planning.incremental_edt`), and it is held capped a little above the reach (every
-    cell beyond the cap fails the test either way): the same cells pass as with a whole transform
-    of the context, at a fraction of its cost on a large map."""
-
-    def __init__(self, reach_m: float):
-        self.reach_m = float(reach_m)
-        self._cells: np.ndarray | None = None
-        self._known: np.ndarray | None = None
-
-    def mask(self, ctx: ContextMap) -> np.ndarray | bool:
-        """(H, W) bool, or True everywhere when ``reach_m`` is 0."""
-        if self.reach_m <= 0:
-            return True
-        known = ctx.known
-        cap = math.ceil(self.reach_m / ctx.resolution_m) + 2  # cap * resolution > reach_m
-        cells = None
-        previous, held = self._known, self._cells
-        if previous is not None and held is not None and previous.shape == known.shape:
-            if not (previous & ~known).any():  # observed cells only grew: a windowed update
-                updated = distance_with_added_in_window(held, known & ~previous, in_place=True)
-                cells = None if updated is None else updated[0]
-        if cells is None:  # the first mask of a flight, or a window as large as the map
-            cells = np.minimum(ndimage.distance_transform_edt(~known), cap)
-        self._cells, self._known = cells, known.copy()
-        return cells * ctx.resolution_m <= self.reach_m
 
 
 def prediction_windows(
@@ -324,9 +336,20 @@ def _axis_window(centre_cells: float, size: int, side: int) -> slice:
     return slice(start, start + side)
 
 
+def checkpoint_path(path: str | Path) -> Path:
+    """A ``predictor_options.path``: absolute as given; a relative one names a file of the
+    package's data folder (``models/predictor/...``, so a packaged preset finds its checkpoint
+    wherever cgsim is installed) when one is there, else is taken from the current directory."""
+    given = Path(path)
+    packaged = DATA_DIR / given
+    return packaged if not given.is_absolute() and packaged.is_file() else given
+
+
 def _load_predictor(name: str, options: dict[str, Any]) -> MapPredictor:
     """The predictor ``name``; learned and baseline ones are shared by the flights of this
     process, a reference (which holds one flight's true map) belongs to its provider."""
+    if "path" in options:
+        options = {**options, "path": str(checkpoint_path(options["path"]))}
     key = (name, tuple(sorted((k, repr(v)) for k, v in options.items())))
     if key in _PREDICTORS:
         return _PREDICTORS[key]

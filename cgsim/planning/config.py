@@ -4,8 +4,8 @@ A preset is data: one TOML file per planner variant (``ci``, ``cn``, ``oracle``,
 ``cg_truth``) that states only what differs from the defaults below. Every table maps onto one
 dataclass, read by :func:`cgsim.tables.from_table`: an unknown key, a wrong type or an
 out-of-range value raises :class:`~cgsim.errors.ConfigError` naming the file, the field and the
-value. Modes are ``str`` enums, so a preset writes them as strings and code compares them with
-strings. Why the defaults are what they are: ``docs/notes/config-history.md``.
+value. Modes are ``str`` enums: a preset writes them as strings, code compares members, and logs
+hold their values. Why the defaults are what they are: ``docs/notes/config-history.md``.
 """
 
 from __future__ import annotations
@@ -281,6 +281,8 @@ class ItbrConfig:
     provider: str = "cn"
     """Name of the planning-map provider (registry in cgsim.planning.providers) or 'module:attr'."""
     provider_options: dict[str, Any] = field(default_factory=dict)
+    """The provider's options, resolved when the config is built: every field of the provider's
+    options dataclass (defaults filled in), so the logged and hashed config holds them all."""
     replan_rate_hz: float = setting(10.0, gt=0)
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
     sigma: SigmaConfig = field(default_factory=SigmaConfig)
@@ -323,6 +325,11 @@ class ItbrConfig:
             raise ConfigError(
                 f"{where}: field 'provider' = {self.provider!r}: must name a planning-map provider"
             )
+        # imported here: the providers' module is heavier than a config (cg's options load predict)
+        from cgsim.planning.providers import resolved_provider_options
+
+        options = resolved_provider_options(self.provider, self.provider_options, where)
+        object.__setattr__(self, "provider_options", options)
 
     @property
     def replan_period_s(self) -> float:

@@ -26,9 +26,9 @@ import numpy as np
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.bspline import smooth_path, time_parametrise
-from cgsim.planning.config import ItbrConfig
+from cgsim.planning.config import BetaMode, ItbrConfig, SafetyAction
 from cgsim.planning.field_cache import FieldCache
-from cgsim.planning.maps import PlanningMap, PlanningMapProvider, PredictingProvider
+from cgsim.planning.maps import PlanningMapProvider, PredictingProvider
 from cgsim.planning.mean_path import MeanPathPlanner
 from cgsim.planning.plan import ItbrPlan, ItbrStats
 from cgsim.planning.providers import make_provider
@@ -40,6 +40,7 @@ from cgsim.planning.recovery import (
     start_recovery,
 )
 from cgsim.planning.reward import EvaluationMap, trajectory_returns
+from cgsim.planning.rrt import PathMethod
 from cgsim.planning.safety import SafetyCheck
 from cgsim.planning.sampler import (
     DefaultPolicy,
@@ -51,7 +52,7 @@ from cgsim.planning.sampler import (
     sigma_schedule,
 )
 from cgsim.planning.trajectory import PlanTrajectory
-from cgsim.planning.watchdog import ProgressWatchdog
+from cgsim.planning.watchdog import ProgressWatchdog, Recovery
 from cgsim.types import Beams2D, DroneState, GuidanceOutput, Setpoint
 from cgsim.world.spec import World
 
@@ -132,7 +133,7 @@ class ItbrGuidance:
         recovery = self._recovery_now(t_s, state)
         if recovery is not None and recovery.target_xy is not None:
             goal_xy = recovery.target_xy  # backing out
-        relaxed = recovery is not None and recovery.kind == "relax"
+        relaxed = recovery is not None and recovery.kind == Recovery.RELAX
         timings: dict[str, float] = {}
         tick = time.perf_counter()
         pm = self.provider.planning_map(observation, world)
@@ -176,16 +177,18 @@ class ItbrGuidance:
         z = world.altitude_m
         exec_w, mean_w = _lift(exec_xy, z), _lift(mean_xy, z)
         start_w = _lift(start_xy[None, :], z)[0]
-        safety, mean_collides = self._safety_check(pm, evaluation, start_w, exec_w, mean_w)
+        # an escape is allowed once the watchdog has seen the drone stalled
+        stalled = self._watchdog.stalled
+        safety, mean_collides = self._safety.check(pm, evaluation, start_w, exec_w, mean_w, stalled)
         timings["fcl"] = time.perf_counter() - tick
 
         start_vel_w = np.array([*start_vel_xy, 0.0])
-        if safety == "hold":
+        if safety == SafetyAction.HOLD:
             self._traj = PlanTrajectory.brake(
                 t_s, start_w, start_vel_w, cfg.limits.brake_decel_m_s2, cfg.sampler.dt_s
             )
         else:
-            chosen = mean_w if safety in ("mean", "escape_mean") else exec_w
+            chosen = mean_w if safety in (SafetyAction.MEAN, SafetyAction.ESCAPE_MEAN) else exec_w
             self._traj = PlanTrajectory(
                 t_s, cfg.sampler.dt_s, np.vstack([start_w, chosen]), start_vel_w
             )
@@ -213,7 +216,7 @@ class ItbrGuidance:
     def _output(self) -> GuidanceOutput:
         """The last plan, and a predicting provider's new prediction (if any) and belief."""
         plan = self.last_plan
-        ess = None if plan is None or plan.rrt_method == "rest" else plan.ess
+        ess = None if plan is None or plan.rrt_method == PathMethod.REST else plan.ess
         warnings, self._warnings = tuple(self._warnings), []
         if self._predicting is None:
             return GuidanceOutput(plan=plan, ess=ess, warnings=warnings)
@@ -271,7 +274,7 @@ class ItbrGuidance:
             lim.speed_max_m_s,
             sc.dt_s,
         )
-        if sc.beta_mode == "ess":
+        if sc.beta_mode == BetaMode.ESS:
             weights, self.last_beta = ess_weights(returns, sc.beta, sc.ess_target)
         else:
             weights, self.last_beta = importance_weights(returns, sc.beta), sc.beta
@@ -311,22 +314,10 @@ class ItbrGuidance:
             return None
         if recovery_over(rec, t_s, np.asarray(state.pos_w)[:2]):
             self._recovery = None
-            if rec.kind != "fresh":
+            if rec.kind != Recovery.FRESH:
                 self._paths.forget()  # resume with a fresh search
             return None
         return rec
-
-    def _safety_check(
-        self,
-        pm: PlanningMap,
-        evaluation: EvaluationMap,
-        start_w: np.ndarray,
-        exec_w: np.ndarray,
-        mean_w: np.ndarray,
-    ) -> tuple[str, bool]:
-        """The fcl check of this replan's plans (``SafetyCheck.check``), an escape allowed once
-        the watchdog has seen the drone stalled."""
-        return self._safety.check(pm, evaluation, start_w, exec_w, mean_w, self._watchdog.stalled)
 
     def _rest_plan(self, t_s: float, world: World) -> ItbrPlan:
         g = world.goal_w
@@ -341,7 +332,7 @@ class ItbrGuidance:
             weights=np.full(n, 1.0 / n),
             executed_w=np.repeat(g[None, :], h, axis=0),
             rrt_found=True,
-            rrt_method="rest",
+            rrt_method=PathMethod.REST,
         )
 
     def _record(self, plan: ItbrPlan, total_s: float) -> None:
@@ -354,8 +345,10 @@ class ItbrGuidance:
         for k, v in plan.timings.items():
             if k != "total":
                 st.stage_time_s[k] = st.stage_time_s.get(k, 0.0) + v
-        st.n_rrt_fallbacks += int(plan.rrt_method in ("fallback", "predicted_free"))
-        st.n_safety_fallbacks += int(bool(plan.safety))
+        st.n_rrt_fallbacks += int(
+            plan.rrt_method in (PathMethod.FALLBACK, PathMethod.PREDICTED_FREE)
+        )
+        st.n_safety_fallbacks += int(plan.safety != SafetyAction.EXECUTED)
 
 
 def _lift(xy: np.ndarray, z: float) -> np.ndarray:

@@ -13,12 +13,20 @@ import dataclasses
 
 import numpy as np
 
-from cgsim.planning.config import ItbrConfig
+from cgsim.planning.config import ItbrConfig, LookOdds
 from cgsim.planning.field_cache import FieldCache, with_start_carved
 from cgsim.planning.maps import PlanningMap
 from cgsim.planning.recovery import ActiveRecovery
 from cgsim.planning.reward import EvaluationMap
-from cgsim.planning.rrt import GridPlanner, MeanPath, cells_within, first_blocked, path_length_m
+from cgsim.planning.rrt import (
+    GridPlanner,
+    MeanPath,
+    PathMethod,
+    cells_within,
+    first_blocked,
+    path_length_m,
+)
+from cgsim.planning.watchdog import Recovery
 from cgsim.types import GridFrame
 
 MAX_WALL_P = 0.99
@@ -69,13 +77,13 @@ class MeanPathPlanner:
         ``rng`` gives the search's seed (one draw per replan); ``recovery``: the watchdog's
         recovery in force, if any."""
         cfg = self.config
-        relaxed = recovery is not None and recovery.kind == "relax"
+        relaxed = recovery is not None and recovery.kind == Recovery.RELAX
         margin = cfg.watchdog.relaxed_margin_m if relaxed else cfg.rrt.inflation_margin_m
         inflation = cfg.safety.drone_radius_m + margin
         occupied = pm.occupied(cfg.rrt.occupied_threshold)
         frame = evaluation.frame
         iterations = cfg.rrt.iterations
-        if recovery is not None and recovery.kind == "fresh":
+        if recovery is not None and recovery.kind == Recovery.FRESH:
             iterations = int(round(iterations * cfg.watchdog.fresh_iterations_factor))
         seed = int(rng.integers(1, 2**31 - 1))  # drawn every replan: reproducible
         if relaxed:
@@ -98,7 +106,7 @@ class MeanPathPlanner:
         mean = self._solve(grid, previous, iterations, seed)
         self._prev_belief = mean
         certain = pm.certain(occupied)  # predicted (uncertain) obstacles free
-        if looking and mean.found and mean.method != "direct":
+        if looking and mean.found and mean.method != PathMethod.DIRECT:
             free_grid = (
                 grid
                 if np.array_equal(certain, occupied)
@@ -108,7 +116,7 @@ class MeanPathPlanner:
             self._prev_free = look
             predicted = occupied & ~certain
             mean = self._go_and_look(mean, look, grid, predicted, pm.reliability, inflation)
-        if mean.method == "fallback":
+        if mean.method == PathMethod.FALLBACK:
             if (certain != occupied).any():
                 free_grid = self._free_grid(certain, frame, inflation, start_xy, goal_xy)
                 # warm-started like every other search: a path drawn afresh at each replan
@@ -117,7 +125,7 @@ class MeanPathPlanner:
                 alternative = self._solve(free_grid, previous_free, iterations, seed)
                 self._prev_free = alternative
                 if alternative.found:
-                    mean = dataclasses.replace(alternative, method="predicted_free")
+                    mean = dataclasses.replace(alternative, method=PathMethod.PREDICTED_FREE)
         self._prev_mean = mean
         return mean
 
@@ -157,10 +165,10 @@ class MeanPathPlanner:
             return belief
         blocked = first_blocked(look.path_xy, belief_grid, WALL_STRETCH_M)
         if blocked is None:
-            return dataclasses.replace(look, method="shorter")
+            return dataclasses.replace(look, method=PathMethod.SHORTER)
         to_blocked, stretch = blocked
         ratio = self.config.rrt.look_ratio
-        if self.config.rrt.look_odds == "reliability":
+        if self.config.rrt.look_odds == LookOdds.RELIABILITY:
             # the predicted cells that block the path there: within the inflation of its blocked
             # stretch (the first blocked point alone touches only the wall's fringe, where fewer
             # samples agree)
@@ -170,7 +178,7 @@ class MeanPathPlanner:
                 p_right = min(2.0 * float(reliability[wall].mean()), MAX_WALL_P)
                 ratio *= p_right / (1.0 - p_right)
         if saved > ratio * 2.0 * to_blocked:
-            return dataclasses.replace(look, method="look")
+            return dataclasses.replace(look, method=PathMethod.LOOK)
         return belief
 
     def _solve(

@@ -6,6 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cgsim.planning.config import SafetyAction
+from cgsim.planning.rrt import PathMethod
+from cgsim.planning.watchdog import Recovery
+
 
 @dataclass
 class ItbrPlan:
@@ -20,20 +24,12 @@ class ItbrPlan:
     weights: np.ndarray  # (L,) normalised importance weights
     executed_w: np.ndarray  # (H, 3) the executed (weighted-mean) trajectory
     rrt_found: bool
-    rrt_method: str
-    """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it; with
-    ``rrt.grid_check`` also: RRT*'s path was longer),
-    'predicted_free' (no path on the belief map; found with predicted obstacles free),
-    'look' (through predicted obstacles: cheaper to go and see them than to detour round them,
-    ``rrt.look_ratio``), 'shorter' (found with predicted obstacles free, crosses none, and is
-    shorter than the reused belief path),
-    'fallback' (goal not connected: the straight link) or 'rest'."""
-    recovery: str = ""
-    """The watchdog recovery in force ('fresh', 'relax', 'back_out'), '' normally."""
-    safety: str = ""
-    """'' if the executed plan passed the fcl check, else what replaced it: 'mean' or 'hold'
-    (a braking stop); 'escape' or 'escape_mean' when the drone, stalled, was already nearer a
-    certain obstacle than its radius and that plan never comes nearer (holding would not end)."""
+    rrt_method: PathMethod
+    """How the mean path was found."""
+    recovery: Recovery | str = ""
+    """The watchdog recovery in force, '' normally."""
+    safety: SafetyAction = SafetyAction.EXECUTED
+    """``EXECUTED`` ('') if the executed plan passed the fcl check, else what replaced it."""
     mean_collides: bool = False
     ess: float = 0.0
     """Effective sample size 1 / sum w^2."""

@@ -5,6 +5,11 @@ in :data:`PROVIDERS` and builds it with the preset's ``provider_options``. The c
 ``cg`` provider lives in :mod:`cgsim.planning.cg_provider` and registers itself there (it loads
 the map predictors, so it is imported only when a preset names it). A new default policy plugs in
 without touching the planner: register its factory, or name it ``"package.module:factory"``.
+
+A provider that reads its options into a config dataclass names that class with its factory
+(:data:`OPTION_TABLES`): :func:`resolved_provider_options` fills in the defaults, so a planner's
+config (logged with every flight, hashed by ``cgsim check``) holds every option the provider
+flies with, not only those its preset states.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.mapping.observation import Observation
 from cgsim.planning.maps import PlanningMap, PlanningMapProvider
-from cgsim.registry import Registry
+from cgsim.registry import Registry, import_attribute
+from cgsim.tables import from_table, to_table
 from cgsim.world.spec import World
 
 ProviderFactory = Callable[..., PlanningMapProvider]
@@ -27,10 +33,31 @@ PROVIDERS: Registry[ProviderFactory] = Registry(
 )
 """Planning-map providers by name (``"module:factory"`` references are imported)."""
 
+OPTION_TABLES: dict[str, type | str] = {"cg": "cgsim.planning.cg_provider:CgProviderConfig"}
+"""Provider name -> the dataclass its ``provider_options`` are read into (a ``"module:attr"``
+reference is imported when first asked for). A provider without one takes its options as given."""
 
-def register_provider(name: str, factory: ProviderFactory) -> None:
-    """Make ``factory(**options)`` available to presets as ``provider = name``."""
+
+def register_provider(name: str, factory: ProviderFactory, options: type | None = None) -> None:
+    """Make ``factory(**options)`` available to presets as ``provider = name``; ``options``: the
+    dataclass the factory reads its options into (:func:`resolved_provider_options`)."""
     PROVIDERS.register(name, factory)
+    if options is not None:
+        OPTION_TABLES[name] = options
+
+
+def resolved_provider_options(
+    name: str, options: dict[str, Any], where: str = ""
+) -> dict[str, Any]:
+    """``options`` as provider ``name`` reads them, as plain data: every field of its options
+    dataclass, defaults filled in (a wrong option raises ConfigError naming ``where``); for a
+    provider without one, ``options`` unchanged."""
+    table = OPTION_TABLES.get(name)
+    if table is None:
+        return dict(options)
+    if isinstance(table, str):
+        table = OPTION_TABLES[name] = import_attribute(table)
+    return to_table(from_table(table, options, where or "planner config", "provider_options"))
 
 
 def provider_names() -> list[str]:

@@ -28,7 +28,7 @@ BACK_OUT_REACHED_M = 0.2
 class ActiveRecovery:
     """A watchdog recovery in force."""
 
-    kind: Recovery  # 'fresh', 'relax' or 'back_out'
+    kind: Recovery
     since_s: float
     until_s: float
     what: str
@@ -64,19 +64,19 @@ def start_recovery(
 ) -> ActiveRecovery:
     """The recovery a firing asks for, the drone at ``pos_xy``."""
     wd, radius = config.watchdog, config.safety.drone_radius_m
-    if firing.recovery == "fresh":
+    if firing.recovery == Recovery.FRESH:
         n = int(round(config.rrt.iterations * wd.fresh_iterations_factor))
         return ActiveRecovery(
-            "fresh",
+            Recovery.FRESH,
             firing.t_s,
             firing.t_s,
             f"planning afresh ({n} RRT* iterations, previous path dropped, grid search behind it)",
         )
     until = firing.t_s + wd.recovery_s
-    if firing.recovery == "relax":
+    if firing.recovery == Recovery.RELAX:
         inflation = radius + wd.relaxed_margin_m
         return ActiveRecovery(
-            "relax",
+            Recovery.RELAX,
             firing.t_s,
             until,
             f"relaxing clearance for "
@@ -85,12 +85,14 @@ def start_recovery(
         )
     target = trail.back_along(wd.back_out_m)
     if np.linalg.norm(target - pos_xy) <= wd.stall_radius_m:
-        relax = start_recovery(dataclasses.replace(firing, recovery="relax"), pos_xy, trail, config)
+        relax = start_recovery(
+            dataclasses.replace(firing, recovery=Recovery.RELAX), pos_xy, trail, config
+        )
         return ActiveRecovery(
-            "relax", firing.t_s, until, "nothing flown to back out along; " + relax.what
+            Recovery.RELAX, firing.t_s, until, "nothing flown to back out along; " + relax.what
         )
     return ActiveRecovery(
-        "back_out",
+        Recovery.BACK_OUT,
         firing.t_s,
         until,
         f"backing out {wd.back_out_m:g} m along "
@@ -103,7 +105,7 @@ def recovery_over(recovery: ActiveRecovery, t_s: float, pos_xy: np.ndarray) -> b
     """Whether ``recovery`` has ended at ``t_s`` (a 'fresh' one lasts one replan; a back-out ends
     when its target is reached)."""
     done = t_s > recovery.until_s
-    if recovery.kind == "back_out" and recovery.target_xy is not None:
+    if recovery.kind == Recovery.BACK_OUT and recovery.target_xy is not None:
         done |= bool(np.linalg.norm(pos_xy - recovery.target_xy) < BACK_OUT_REACHED_M)
     return done
 

@@ -10,6 +10,9 @@ Grid search: if RRT* reaches no goal within its iteration budget, a shortest 8-c
 over the same valid cells (``cgsim.grid.search``), shortcut along lines of sight, is the
 mean path when one exists: narrow passages that a sampling budget misses are still found.
 
+Over 400 lines because the OMPL set-up, the Python state checks it calls back into and the path
+methods they share (``PathMethod``) are one unit: split apart, each check would cross a module.
+
 Fallback: if the goal is not connected at all (goal behind obstacles or inside inflated space),
 RRT*'s approximate solution ends at the tree node closest to the goal; that node is linked
 straight to the goal and the link is marked, so the reward gives it the minimal reward instead of
@@ -23,6 +26,7 @@ import math
 import os
 import time
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 from ompl import base as ob
@@ -54,6 +58,31 @@ def _silence_exit_leak_report() -> None:
 atexit.register(_silence_exit_leak_report)
 
 
+class PathMethod(StrEnum):
+    """How a replan's mean path was found (``MeanPath.method``, logged by value)."""
+
+    DIRECT = "direct"
+    """The straight line to the goal is free."""
+    REUSED = "reused"
+    """The previous path is still free (warm start)."""
+    RRT = "rrt*"
+    GRID = "grid"
+    """RRT* missed and the grid search found it (with ``rrt.grid_check`` also: RRT*'s path was
+    longer)."""
+    FALLBACK = "fallback"
+    """The goal is not connected: the straight link from the tree's nearest node."""
+    PREDICTED_FREE = "predicted_free"
+    """No path on the belief map; found with predicted obstacles free."""
+    LOOK = "look"
+    """Through predicted obstacles: cheaper to go and see them than to detour round them
+    (``rrt.look_ratio``)."""
+    SHORTER = "shorter"
+    """Found with predicted obstacles free, crosses none, and is shorter than the reused belief
+    path."""
+    REST = "rest"
+    """No search: the drone holds at the goal."""
+
+
 @dataclass
 class MeanPath:
     """A 2D path from the start towards the goal."""
@@ -63,8 +92,7 @@ class MeanPath:
     """True when the whole path is collision-free on the inflated planning grid."""
     reachable: int
     """Number of leading vertices reached by the tree; vertices after it form the straight link."""
-    method: str
-    """'direct', 'reused', 'rrt*', 'grid' (RRT* missed, the grid search found it) or 'fallback'."""
+    method: PathMethod
     time_s: float = 0.0
 
 
@@ -239,34 +267,38 @@ class GridPlanner:
         RRT* stops after ``iterations`` (if given) or ``time_budget_s``, whichever comes first;
         ``seed`` (> 0) seeds OMPL's random numbers, so a solve bounded by iterations is
         reproducible. ``k_nearest`` rewires over the k nearest tree nodes instead of a shrinking
-        ball (OMPL's default is k-nearest; the ball is several times faster here, see
-        docs/planning.md).
+        ball (OMPL's default is k-nearest; the ball is cheaper per iteration here, docs/planning.md
+        has the figures).
         """
         t0 = time.perf_counter()
         s, g = self.start_xy, self.goal_xy
         if self.segment_free(s[0], s[1], g[0], g[1]):
-            return MeanPath(np.stack([s, g]), True, 2, "direct", time.perf_counter() - t0)
+            return MeanPath(np.stack([s, g]), True, 2, PathMethod.DIRECT, time.perf_counter() - t0)
         if previous is not None and previous.found:
             reused = self.shortcut(_rejoin(previous.path_xy, s, 0.5 * self._res))
             if self.path_free(reused):
-                return MeanPath(reused, True, len(reused), "reused", time.perf_counter() - t0)
+                return MeanPath(
+                    reused, True, len(reused), PathMethod.REUSED, time.perf_counter() - t0
+                )
         if not self.is_valid(s[0], s[1]):
             # the drone sits in a cell the map calls blocked: nothing to grow a tree from
-            return MeanPath(np.stack([s, g]), False, 1, "fallback", time.perf_counter() - t0)
+            return MeanPath(
+                np.stack([s, g]), False, 1, PathMethod.FALLBACK, time.perf_counter() - t0
+            )
         pts, exact = self._rrt_star(time_budget_s, range_m, goal_bias, iterations, seed, k_nearest)
         if exact:
             path = self.shortcut(pts)
             length = path_length_m(path)
             grid = self.grid_path(length) if grid_search and grid_check else None
             if grid is not None and path_length_m(grid) < length:
-                return MeanPath(grid, True, len(grid), "grid", time.perf_counter() - t0)
-            return MeanPath(path, True, len(path), "rrt*", time.perf_counter() - t0)
+                return MeanPath(grid, True, len(grid), PathMethod.GRID, time.perf_counter() - t0)
+            return MeanPath(path, True, len(path), PathMethod.RRT, time.perf_counter() - t0)
         grid = self.grid_path() if grid_search else None
         if grid is not None:
-            return MeanPath(grid, True, len(grid), "grid", time.perf_counter() - t0)
+            return MeanPath(grid, True, len(grid), PathMethod.GRID, time.perf_counter() - t0)
         reach = self.shortcut(pts) if len(pts) else s[None, :]
         path = np.vstack([reach, g[None, :]])
-        return MeanPath(path, False, len(reach), "fallback", time.perf_counter() - t0)
+        return MeanPath(path, False, len(reach), PathMethod.FALLBACK, time.perf_counter() - t0)
 
     def grid_path(self, shorter_than_m: float | None = None) -> np.ndarray | None:
         """A shortest 8-connected path over the valid cells from start to goal, shortcut along

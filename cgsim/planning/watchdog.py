@@ -17,12 +17,21 @@ and then round again. The guidance logs every firing with what it does.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from enum import StrEnum
 
 import numpy as np
 
-Recovery = Literal["fresh", "relax", "back_out"]
-RECOVERIES: tuple[Recovery, ...] = ("fresh", "relax", "back_out")
+
+class Recovery(StrEnum):
+    """What a firing asks for (logged by value in ``ItbrPlan.recovery``)."""
+
+    FRESH = "fresh"
+    RELAX = "relax"
+    BACK_OUT = "back_out"
+
+
+RECOVERIES: tuple[Recovery, ...] = (Recovery.FRESH, Recovery.RELAX, Recovery.BACK_OUT)
+"""The order in which successive firings of one stall escalate."""
 
 
 @dataclass(frozen=True)

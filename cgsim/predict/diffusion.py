@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from cgsim.errors import CheckpointError
+from cgsim.errors import CheckpointError, ConfigError
 from cgsim.mapping.context import ContextMap
 from cgsim.paths import PREDICTOR_DIR
 from cgsim.predict import windows
@@ -29,6 +29,12 @@ from cgsim.world.ops import resampled_cells, resampled_shape
 
 CHECKPOINT = PREDICTOR_DIR / "predictor.pt"
 TRAIN_HINT = "train one with `cgsim predictor train` (see docs/predictor.md)"
+DEFAULT_REACH_M = 1.0
+"""How far past the sensed area a checkpoint's walls count in flight when its card states no
+``reach_m``: the shipped model's, read off its approach probe (docs/cg.md, "The reach cap")."""
+CARD_SUFFIX = ".card.toml"
+"""``predictor_family.card.toml`` beside ``predictor_family.pt``: what flights take from the model
+card (``reach_m``, metres; 0 = everywhere)."""
 
 
 def default_device() -> torch.device:
@@ -107,8 +113,12 @@ class DiffusionPredictor:
         sampler_cfg: SamplerConfig,
         device: torch.device | None = None,
         match_scale: bool = True,
+        reach_m: float = DEFAULT_REACH_M,
     ):
         self.device = device or default_device()
+        self.reach_m = float(reach_m)
+        """Predicted walls count only this far from the sensed area (the planner's
+        ``predicted_reach_m`` when it leaves the reach to the model; 0 = everywhere)."""
         self.net = net.to(self.device).eval()
         if self.device.type == "cpu":
             # NHWC weights let oneDNN skip a layout reorder around every convolution: 1.2x per
@@ -126,22 +136,26 @@ class DiffusionPredictor:
         path: str | Path | None = None,
         device: torch.device | None = None,
         threads: int | None = PREDICTION_THREADS,
+        reach_m: float | None = None,
         **overrides,
     ) -> DiffusionPredictor:
         """Load a checkpoint (default: the committed one); sampler fields may be overridden.
 
         ``threads``: torch's intra-op CPU threads for this process (``torch.set_num_threads``);
-        None leaves torch's setting alone.
+        None leaves torch's setting alone. ``reach_m``: the model's reach (:attr:`reach_m`);
+        None: its card's (:func:`card_reach_m`).
         """
         if threads is not None:
             torch.set_num_threads(max(1, int(threads)))
-        net, cfg = load_checkpoint(path or CHECKPOINT, device or torch.device("cpu"))
+        path = path or CHECKPOINT
+        net, cfg = load_checkpoint(path, device or torch.device("cpu"))
+        reach = card_reach_m(path) if reach_m is None else float(reach_m)
         for key, value in overrides.items():
             if key == "match_scale":
                 continue
             setattr(cfg.sampler, key, value)
         cfg.validate(f"predictor sampler overrides {overrides}")
-        return cls(net, cfg.model, cfg.sampler, device, overrides.get("match_scale", True))
+        return cls(net, cfg.model, cfg.sampler, device, overrides.get("match_scale", True), reach)
 
     def predict(
         self,
@@ -215,6 +229,20 @@ class DiffusionPredictor:
 CHECKPOINT_FORMAT = "cgsim-predictor-1"
 SIDECAR_SUFFIX = ".sha256"
 """``predictor.pt.sha256`` beside a checkpoint: the file's sha256 (``sha256sum -c`` format)."""
+
+
+def card_reach_m(path: str | Path) -> float:
+    """The ``reach_m`` the card beside checkpoint ``path`` states (``<stem>.card.toml``), else
+    :data:`DEFAULT_REACH_M`; a bad value raises ConfigError naming the card."""
+    from cgsim.tables import read_toml
+
+    card = Path(path).with_suffix(CARD_SUFFIX)
+    if not card.is_file():
+        return DEFAULT_REACH_M
+    value = read_toml(card, "model card").get("reach_m", DEFAULT_REACH_M)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1000:
+        raise ConfigError(f"{card}: field 'reach_m' = {value!r}: must be a number in [0, 1000]")
+    return float(value)
 
 
 def weights_sha256(state: dict) -> str:

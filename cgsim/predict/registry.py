@@ -2,7 +2,8 @@
 
 Two kinds: the predictors that compete (``predictor_names``: baselines and the learned model,
 the ones ``cgsim predictor eval`` compares) and references that read the true map
-(``reference_names``: ``truth``, a ceiling for flights, never a result).
+(``reference_names``: ``truth``, a ceiling for flights, and ``completion``, which draws a true
+structure whole once a few of its cells are sensed; never results).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from typing import Any
 
 from cgsim.predict.base import MapPredictor
 from cgsim.predict.baselines import BaseRatePrior, NearestInpaint, UnknownAsFree
+from cgsim.predict.completion import CompletionPredictor
 from cgsim.predict.truth import TruthPredictor
 from cgsim.registry import Registry
 
@@ -31,8 +33,9 @@ PREDICTORS.register("base_rate", BaseRatePrior)
 PREDICTORS.register("nearest", NearestInpaint)
 PREDICTORS.register("diffusion", _diffusion)
 PREDICTORS.register("truth", TruthPredictor)
+PREDICTORS.register("completion", CompletionPredictor)
 
-REFERENCES = frozenset({"truth"})
+REFERENCES = frozenset({"truth", "completion"})
 """Predictors that read the true map (``cgsim.predict.base.ReferencePredictor``): never a result."""
 
 

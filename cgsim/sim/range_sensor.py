@@ -133,7 +133,7 @@ MULTIRANGER = RangeSensorConfig(
 PLANAR_360_6M = replace(PLANAR_360, name="planar_360_6m", max_range_m=6.0)
 PLANAR_360_8M = replace(PLANAR_360, name="planar_360_8m", max_range_m=8.0)
 """The same lidar with 1.5x and 2x the range: sensors whose contexts reach a dead end's arms
-before the drone reaches its mouth (docs/cg.md, "With a longer-range sensor")."""
+before the drone reaches its mouth (docs/notes/cg-foresight.md, "With a longer-range sensor")."""
 
 SENSOR_PRESETS: dict[str, RangeSensorConfig] = {
     c.name: c for c in (PLANAR_360, PLANAR_360_6M, PLANAR_360_8M, MULTIRANGER)

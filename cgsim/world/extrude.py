@@ -33,11 +33,10 @@ BOUNDARY_WALL_NAMES = ("boundary_south", "boundary_north", "boundary_west", "bou
 BOUNDARY_WALL_THICKNESS_M = 0.1
 OBSTACLE_RGBA = "0.55 0.57 0.62 1"
 MAX_BOXES = 20_000
-"""Most obstacle boxes a world may have. MuJoCo's compile time grows faster than the count
-(measured: 7k boxes 0.19 s, 16k boxes 0.69 s; a 1000x1000 map with 30 % random clutter, 180k
-boxes, sat in compile for minutes) and every scan casts against every box (4000 boxes: 31 ms
-per 360-beam scan): past this a flight is impractical. The largest shipped map, Berlin at
-1024x1024 cells, needs 5,693."""
+"""Most obstacle boxes a world may have. MuJoCo's compile time grows faster than the count and
+every scan casts against every box: past this a flight is impractical (the measurements:
+``docs/notes/module-history.md``). The largest shipped map, Berlin at 1024x1024 cells, needs
+5,693."""
 
 __all__ = [
     "BOUNDARY_WALL_NAMES",

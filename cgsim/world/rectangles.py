@@ -60,7 +60,7 @@ def _chord_crossings(h_chords: np.ndarray, v_chords: np.ndarray) -> tuple[np.nda
 
     Vertical chords of one column are disjoint, so each grid point a horizontal chord passes
     lies on at most one of them: a sorted lookup per point, O(total chord length), instead of
-    the dense (n_h, n_v) table, which took gigabytes on large cluttered maps.
+    the dense (n_h, n_v) table, whose memory grows with the product of the chord counts.
     """
     if len(h_chords) == 0 or len(v_chords) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -130,7 +130,7 @@ def _max_bipartite_matching(
 
     Solved as a unit-capacity maximum flow (Dinic, i.e. Hopcroft-Karp's bound). scipy's
     ``maximum_bipartite_matching`` is not used: its search revisits dead ends, exponential on
-    layered graphs, and took a minute on the chord graph of the 1024x1024 Berlin map.
+    layered graphs such as the chord graph of a large map.
     """
     n = na + nb + 2
     source, sink = 0, n - 1

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -10,6 +12,7 @@ from cgsim.errors import ConfigError
 from cgsim.experiments.config import list_studies, load_sweep_config, parse_sweep_config
 from cgsim.experiments.episodes import plan_episodes
 from cgsim.paths import PLANNERS_DIR
+from cgsim.tables import read_toml
 
 BASE = """
 name = "t"
@@ -115,11 +118,11 @@ def test_registry_checks_fail_before_flights(tmp_path):
         (text.replace('"cn"]', '"no_such_planner"]'), "planners[1]: unknown planner preset"),
         (text.replace('name = "t"', 'name = "t"\nsensor = "sonar"'), "field 'sensor'"),
         (  # loads as a planner file; its provider (and predictor) options fail when built
-            text.replace('"cn"]', f'"{cg_variant(tmp_path, "k = 4", "k = 1.5")}"]'),
+            text.replace('"cn"]', f'"{cg_variant(tmp_path, k=1.5)}"]'),
             "'provider_options.k' = 1.5",
         ),
         (
-            text.replace('"cn"]', f'"{cg_variant(tmp_path, "steps = 4", "steps = 0")}"]'),
+            text.replace('"cn"]', f'"{cg_variant(tmp_path, predictor_options={"steps": 0})}"]'),
             "sampler.steps' = 0",
         ),
     ]
@@ -130,13 +133,29 @@ def test_registry_checks_fail_before_flights(tmp_path):
         assert needle in str(info.value) and str(path) in str(info.value)
 
 
-def cg_variant(folder: Path, old: str, new: str) -> Path:
-    """The shipped cg preset with one value changed, as a planner file in ``folder``."""
-    text = (PLANNERS_DIR / "cg.toml").read_text()
-    assert old in text
+def cg_variant(folder: Path, **options: Any) -> Path:
+    """The shipped cg preset with ``options`` added to (or overriding) its [provider_options], as
+    a planner file in ``folder``."""
+    preset = read_toml(PLANNERS_DIR / "cg.toml")
+    preset["provider_options"] = {**preset.get("provider_options", {}), **options}
     path = folder / f"cg_{len(list(folder.glob('cg_*.toml')))}.toml"
-    path.write_text(text.replace(old, new, 1))
+    path.write_text(_toml(preset))
     return path
+
+
+def _toml(data: dict[str, Any]) -> str:
+    """``data`` (scalars at the top, then tables of scalars and inline tables) as TOML."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        return json.dumps(v)  # strings, numbers, booleans and lists are written alike
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for name, table in data.items():
+        if isinstance(table, dict):
+            lines += [f"[{name}]", *(f"{k} = {value(v)}" for k, v in table.items())]
+    return "\n".join(lines) + "\n"
 
 
 def test_glob_expands_dead_end_presets(tmp_path):

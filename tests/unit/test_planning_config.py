@@ -16,6 +16,7 @@ from cgsim.planning.config import (
     load_planner_config,
 )
 from cgsim.planning.itbr import ItbrGuidance
+from cgsim.planning.providers import resolved_provider_options
 from cgsim.tables import read_toml
 
 
@@ -44,7 +45,25 @@ def test_presets_state_only_what_differs_from_the_defaults():
             for key, value in raw[section].items():
                 assert value != defaults[section][key], (name, section, key)
             expected[section] = {**defaults[section], **raw[section]}
+        stated = raw.get("provider_options", {})
+        expected["provider_options"] = resolved_provider_options(expected["provider"], stated)
         assert load_planner_config(name).to_dict() == expected, name
+
+
+def test_logged_config_holds_the_resolved_provider_options():
+    """The config a flight logs (and ``cgsim check`` hashes) holds every option of the cg
+    provider, defaults filled in, so a changed default shows in the log and the hash; a provider
+    without an options dataclass keeps what its preset states."""
+    from cgsim.planning.cg_provider import CgProviderConfig
+
+    options = load_planner_config("cg").to_dict()["provider_options"]
+    assert options == {**CgProviderConfig().__dict__, "predictor_options": {"steps": 4}} | {
+        "predicted_reach_m": 1.0
+    }
+    assert ItbrConfig(provider="cg").provider_options["k"] == CgProviderConfig().k
+    assert load_planner_config("cn").to_dict()["provider_options"] == {}
+    with pytest.raises(ConfigError, match=r"planner 'x': field 'provider_options.k' = 0"):
+        ItbrConfig(name="x", provider="cg", provider_options={"k": 0})
 
 
 def test_to_dict_round_trips():

@@ -62,7 +62,9 @@ def _check(guidance: ItbrGuidance, start_xy, exec_xy, mean_xy) -> str:
     pm = _wall_map()
     evaluation = EvaluationMap.from_planning_map(pm, 0.5)
     start_w = np.array([*start_xy, Z])
-    safety, _ = guidance._safety_check(pm, evaluation, start_w, _line(*exec_xy), _line(*mean_xy))
+    exec_w, mean_w = _line(*exec_xy), _line(*mean_xy)
+    stalled = guidance._watchdog.stalled
+    safety, _ = guidance._safety.check(pm, evaluation, start_w, exec_w, mean_w, stalled)
     return safety
 
 

@@ -71,7 +71,7 @@ def test_the_cg_provider_is_registered_by_name() -> None:
 
 def test_predictors_and_generators_share_the_style() -> None:
     assert predictor_names() == ["unknown_as_free", "base_rate", "nearest", "diffusion"]
-    assert reference_names() == ["truth"]
+    assert reference_names() == ["truth", "completion"]
     with pytest.raises(ConfigError, match=r"unknown predictor 'oracle'; known: \["):
         PREDICTORS.get("oracle")
     assert tuple(GENERATORS.names()) == GENERATOR_KINDS and "dead_end_family" in GENERATOR_KINDS
@@ -107,8 +107,7 @@ def test_one_resolver_for_worlds_planners_and_studies(tmp_path, monkeypatch) -> 
 
 
 def test_presets_state_only_what_differs_from_the_defaults() -> None:
-    """Every stated value differs from its default (cg's ``k`` is the one default a preset states:
-    a test edits that line), under [provider_options] too."""
+    """Every stated value differs from its default, under [provider_options] too."""
     from cgsim.planning.cg_provider import CgProviderConfig
 
     defaults = ItbrConfig().to_dict()
@@ -119,7 +118,7 @@ def test_presets_state_only_what_differs_from_the_defaults() -> None:
             if section == "provider_options":
                 assert raw.get("provider") == "cg", name
                 for key, value in table.items():
-                    assert key == "k" or value != cg_defaults[key], (name, key)
+                    assert value != cg_defaults[key], (name, key)
             elif isinstance(table, dict):
                 for key, value in table.items():
                     assert value != defaults[section][key], (name, section, key)
@@ -140,3 +139,18 @@ def test_no_module_of_experiments_is_a_script() -> None:
             if isinstance(node, ast.If) and "__main__" in ast.dump(node.test):
                 scripts.append(path.name)
     assert scripts == []
+
+
+def test_no_package_exports_a_name_of_its_own_submodule() -> None:
+    """Importing ``pkg.name`` rebinds ``pkg.name`` to the submodule, so an export of that name
+    (``cgsim.experiments.aggregate`` once) would point at a function or a module by chance."""
+    import importlib
+    import pkgutil
+
+    clashes = []
+    for init in sorted(PACKAGE.rglob("__init__.py")):
+        name = ".".join(("cgsim", *init.parent.relative_to(PACKAGE).parts))
+        package = importlib.import_module(name)
+        submodules = {m.name for m in pkgutil.iter_modules(package.__path__)}
+        clashes += [f"{name}.{n}" for n in set(getattr(package, "__all__", ())) & submodules]
+    assert clashes == []

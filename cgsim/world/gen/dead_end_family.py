@@ -176,6 +176,20 @@ class DeadEndFamilyWorld:
         x, y = np.asarray(self.start_xy) + d / float(np.hypot(*d)) * along
         return float(x), float(y)
 
+    def in_interior(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """(N,) bool for points ``xy`` (N, 2) world m: inside the interior, the region between
+        the arms (and where an L's missing arm would be) from the mouth to the back wall, i.e.
+        0 <= u <= depth, |v| <= width / 2 in the structure frame, shrunk by ``margin_m``."""
+        rel = np.atleast_2d(np.asarray(xy, float)) - np.asarray(self.mouth_xy)
+        inward = np.asarray(self.inward_xy)
+        u = rel @ inward
+        v = rel @ np.array([-inward[1], inward[0]])
+        return (
+            (u >= margin_m)
+            & (u <= self.depth_m - margin_m)
+            & (np.abs(v) <= self.width_m / 2 - margin_m)
+        )
+
 
 def dead_end_family_world(seed: int, **params: object) -> DeadEndFamilyWorld:
     """The facts of the family's world ``seed`` with ``params`` read like a TOML table (an
