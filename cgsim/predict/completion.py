@@ -16,7 +16,8 @@ from scipy import ndimage
 
 from cgsim.errors import ConfigError
 from cgsim.mapping.context import ContextMap
-from cgsim.predict.base import Prediction, Region, check_k, finalize, resolve_region
+from cgsim.predict.base import Prediction, Region
+from cgsim.predict.truth import certain_prediction, require_truth
 from cgsim.world.grid import OccupancyMap
 
 MIN_SENSED_CELLS = 5
@@ -53,20 +54,11 @@ class CompletionPredictor:
 
     def completed(self, context: ContextMap) -> np.ndarray:
         """(H, W) bool: the cells of every structure with enough cells observed occupied."""
-        if self._labels is None:
-            raise ConfigError(
-                "predictor 'completion' has no true map: it is a reference that a flight hands "
-                "the world's map (the cg planner does so at reset)"
-            )
-        if self._labels.shape != context.shape:
-            raise ConfigError(
-                f"predictor 'completion': the true map is {self._labels.shape} cells, the "
-                f"context {context.shape}: they must be the same grid"
-            )
-        sensed = np.bincount(self._labels[context.occupied], minlength=self._n_labels + 1)
+        labels = require_truth("completion", self._labels, context)
+        sensed = np.bincount(labels[context.occupied], minlength=self._n_labels + 1)
         drawn = sensed >= self.min_sensed_cells
         drawn[0] = False  # free space is no structure
-        return drawn[self._labels]
+        return drawn[labels]
 
     def predict(
         self,
@@ -75,8 +67,4 @@ class CompletionPredictor:
         k: int = 4,
         rng: np.random.Generator | None = None,
     ) -> Prediction:
-        completed = self.completed(context)
-        region = resolve_region(context.shape, region)
-        k = check_k(k)
-        cells = completed[region]
-        return finalize(context, region, cells.astype(np.float32), np.repeat(cells[None], k, 0))
+        return certain_prediction(context, region, k, self.completed(context))

@@ -31,7 +31,8 @@ CHECKPOINT = PREDICTOR_DIR / "predictor.pt"
 TRAIN_HINT = "train one with `cgsim predictor train` (see docs/predictor.md)"
 DEFAULT_REACH_M = 1.0
 """How far past the sensed area a checkpoint's walls count in flight when its card states no
-``reach_m``: the shipped model's, read off its approach probe (docs/cg.md, "The reach cap")."""
+``reach_m``: the shipped model's, read off its approach probe (docs/cg.md, "Decisions on
+samples")."""
 CARD_SUFFIX = ".card.toml"
 """``predictor_family.card.toml`` beside ``predictor_family.pt``: what flights take from the model
 card (``reach_m``, metres; 0 = everywhere)."""

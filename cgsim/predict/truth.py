@@ -36,17 +36,31 @@ class TruthPredictor:
         k: int = 4,
         rng: np.random.Generator | None = None,
     ) -> Prediction:
-        if self._truth is None:
-            raise ConfigError(
-                "predictor 'truth' has no true map: it is a reference that a flight hands the "
-                "world's map (the cg planner does so at reset)"
-            )
-        if self._truth.shape != context.shape:
-            raise ConfigError(
-                f"predictor 'truth': the true map is {self._truth.shape} cells, the context "
-                f"{context.shape}: they must be the same grid"
-            )
-        region = resolve_region(context.shape, region)
-        k = check_k(k)
-        true = self._truth[region]
-        return finalize(context, region, true.astype(np.float32), np.repeat(true[None], k, 0))
+        truth = require_truth("truth", self._truth, context)
+        return certain_prediction(context, region, k, truth)
+
+
+def require_truth(name: str, truth: np.ndarray | None, context: ContextMap) -> np.ndarray:
+    """The reference's true-map layer, checked against ``context``'s grid (one-line errors)."""
+    if truth is None:
+        raise ConfigError(
+            f"predictor {name!r} has no true map: it is a reference that a flight hands the "
+            "world's map (the cg planner does so at reset)"
+        )
+    if truth.shape != context.shape:
+        raise ConfigError(
+            f"predictor {name!r}: the true map is {truth.shape} cells, the context "
+            f"{context.shape}: they must be the same grid"
+        )
+    return truth
+
+
+def certain_prediction(
+    context: ContextMap, region: Region | None, k: int, occupied: np.ndarray
+) -> Prediction:
+    """A prediction certain of ``occupied`` (H, W) bool: probability 0/1, all K samples alike."""
+    region = resolve_region(context.shape, region)
+    cells = occupied[region]
+    return finalize(
+        context, region, cells.astype(np.float32), np.repeat(cells[None], check_k(k), 0)
+    )

@@ -24,16 +24,13 @@ import numpy as np
 from cgsim.errors import ConfigError
 from cgsim.tables import Checked, from_table, setting
 from cgsim.world.gen.common import MIN_GAP_M, gap_cells, grid_shape, near_cells, require
-from cgsim.world.gen.traps import rasterise
+from cgsim.world.gen.traps import Rect, rasterise
 
 KIND = "dead_end_family"
 SHAPES = ("u", "l", "courtyard")
 """Structure shapes; each may be closed or open-backed."""
 FIT_TRIES = 50
 """Draws of a structure tried before a map too small for the parameters is refused."""
-
-_Rect = tuple[float, float, float, float]
-"""(u0, v0, u1, v1) metres in the structure frame: u from the mouth (0) inwards, v across."""
 
 
 @dataclass(frozen=True)
@@ -147,7 +144,7 @@ class DeadEndFamilyWorld:
     lip_m: float
     gap_m: float
     """Width of the gap in the back wall (0 without one)."""
-    walls: tuple[_Rect, ...]
+    walls: tuple[Rect, ...]
     """The structure's walls in its frame (origin the mouth centre, u along ``inward_xy``)."""
 
     @property
@@ -313,10 +310,10 @@ def _walls(
     arm_side: float,
     gap_lo: float,
     gap: float,
-) -> list[_Rect]:
+) -> list[Rect]:
     """The wall rectangles of one structure in its frame (interior [0, depth] x [-hw, hw])."""
     sides = (arm_side,) if shape == "l" else (1.0, -1.0)
-    rects: list[_Rect] = []
+    rects: list[Rect] = []
     for side in sides:  # arms, with a lip at the mouth end
         rects.append((0.0, hw, depth, hw + wall) if side > 0 else (0.0, -hw - wall, depth, -hw))
         if lip > 0:

@@ -24,7 +24,7 @@ from cgsim.world.gen.common import MIN_GAP_M, gap_cells, grid_shape, near_cells,
 
 KIND = "traps"
 
-_Rect = tuple[float, float, float, float]
+Rect = tuple[float, float, float, float]
 """(u0, v0, u1, v1) in metres in a trap's frame: u from the mouth (0) towards the back, v across."""
 
 
@@ -84,7 +84,7 @@ class TrapsParams(Checked):
             )
 
 
-def trap_rects(depth: float, width: float, wall: float, lip: float) -> list[_Rect]:
+def trap_rects(depth: float, width: float, wall: float, lip: float) -> list[Rect]:
     """The walls of one U in its own frame: interior [0, depth] x [-width/2, width/2], open at
     u = 0 (the mouth); ``lip`` > 0 adds inward lips at the arm ends."""
     hw = width / 2
@@ -100,7 +100,7 @@ def trap_rects(depth: float, width: float, wall: float, lip: float) -> list[_Rec
 
 
 def rasterise(
-    rects: list[_Rect], centre_xy: np.ndarray, angle: float, shape: tuple[int, int], res: float
+    rects: list[Rect], centre_xy: np.ndarray, angle: float, shape: tuple[int, int], res: float
 ) -> np.ndarray:
     """(H, W) bool: cells whose centre lies in one of ``rects`` (a trap frame rotated by
     ``angle`` about the world point ``centre_xy``, which is the frame's origin)."""
@@ -159,7 +159,7 @@ def generate_traps(seed: int, p: TrapsParams) -> np.ndarray:
     return occ
 
 
-def _draw_trap(rng: np.random.Generator, p: TrapsParams) -> tuple[list[_Rect], _Rect, _Rect, float]:
+def _draw_trap(rng: np.random.Generator, p: TrapsParams) -> tuple[list[Rect], Rect, Rect, float]:
     """(walls, interior, approach strip, rotation) of one random trap."""
     depth = rng.uniform(p.depth_min_m, p.depth_max_m)
     width = rng.uniform(p.width_min_m, p.width_max_m)
