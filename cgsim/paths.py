@@ -52,6 +52,31 @@ def shared_maps_dir() -> Path:
     return Path(env) if env else PROJECT_DIR.parent / "shared" / "data" / "maps"
 
 
+# --- recorded sources ----------------------------------------------------------------------------
+PACKAGE_SOURCE_PREFIX = "cgsim:"
+"""How a recorded source names a file of the package itself: ``cgsim:data/worlds/dead_end.toml``."""
+
+
+def portable_source(source: str | Path) -> str:
+    """``source`` as results rows and logs record it: a file of the package as
+    ``cgsim:<path in the package>``, so a results file names no path of the machine that flew it
+    and reads back on any install; any other file as given."""
+    text = str(source)
+    if not text:
+        return text
+    path = Path(os.path.abspath(text))  # not resolved: the checkout's data folders are links
+    if path.is_relative_to(PACKAGE_DIR):
+        return PACKAGE_SOURCE_PREFIX + path.relative_to(PACKAGE_DIR).as_posix()
+    return text
+
+
+def local_source(recorded: str) -> str:
+    """A recorded source (:func:`portable_source`) as a path on this machine."""
+    if recorded.startswith(PACKAGE_SOURCE_PREFIX):
+        return str(PACKAGE_DIR / recorded[len(PACKAGE_SOURCE_PREFIX) :])
+    return recorded
+
+
 # --- names or paths ----------------------------------------------------------------------------
 def is_path_reference(reference: str | Path) -> bool:
     """Whether a config's reference is a file path (ends in ``.toml`` or holds a separator)

@@ -15,6 +15,7 @@ from typing import Any
 
 from cgsim.errors import CgsimError, ConfigError, WorldError
 from cgsim.experiments.config import SweepConfig
+from cgsim.paths import portable_source
 from cgsim.planning import load_planner_config
 from cgsim.planning.providers import make_provider
 from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
@@ -50,7 +51,7 @@ class EpisodeSpec:
             "study": self.study,
             "world": self.world.name,
             "world_spec": self.world.key_table,
-            "world_source": self.world.source,
+            "world_source": portable_source(self.world.source),
             "planner": self.planner,
             "seed": self.seed,
             "initial_context_fraction": self.initial_context_fraction,

@@ -24,6 +24,7 @@ from cgsim.experiments.aggregate import (
 )
 from cgsim.experiments.results import read_results
 from cgsim.experiments.stats import Estimate, MeanMethod
+from cgsim.paths import local_source
 
 COLUMNS = (
     ("success", "success", True),
@@ -146,7 +147,7 @@ def _worlds_for_paths(rows: list[dict[str, Any]], limit: int) -> dict[str, Any]:
     for name, r in chosen.items():
         cfg = r["config"]
         try:
-            source = cfg.get("world_source", "")
+            source = local_source(cfg.get("world_source", ""))
             spec = spec_from_table(cfg["world_spec"], source or "results", source=source)
             maps[name] = build_world(spec)
         except Exception:  # a map no longer present: that figure is skipped

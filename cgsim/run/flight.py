@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from cgsim.errors import ConfigError
-from cgsim.paths import logs_dir
+from cgsim.paths import logs_dir, portable_source
 from cgsim.run.endpoints import DRONE_RADIUS_M, check_endpoints
 from cgsim.run.episode import EpisodeConfig, run_episode
 from cgsim.run.recorder import TeeRecorder
@@ -170,7 +170,7 @@ def fly(request: FlightRequest) -> tuple[EpisodeResult, Path | None]:
     # the recorder adds cgsim_version, git_revision, python and created_utc (record/provenance.py)
     meta = {
         "planner_config": planner_values,
-        "world_source": world.source,
+        "world_source": portable_source(world.source),
         "family": world.family,
         **request.meta,
     }
