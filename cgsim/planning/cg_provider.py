@@ -48,6 +48,7 @@ from cgsim.planning.providers import PROVIDERS
 from cgsim.predict import make_predictor
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
 from cgsim.predict.registry import predictor_names, reference_names
+from cgsim.predict.windows import windows_towards
 from cgsim.tables import Checked, from_table, setting
 from cgsim.types import GridFrame
 from cgsim.world.spec import World
@@ -305,35 +306,17 @@ class ContextGenerativeProvider:
 def prediction_windows(
     context: ContextMap, drone_xy: np.ndarray, goal_xy: np.ndarray, cfg: CgProviderConfig
 ) -> list[Region]:
-    """The (rows, cols) windows to predict: one of ``window_m`` with the drone
-    ``behind_fraction`` from its back edge along the goal direction, and (``n_windows = 2``) the
-    next one a sliding-window stride (3/4 of a window) further on. Windows are kept inside the map
-    (a map axis shorter than a window is covered whole)."""
-    res = context.resolution_m
-    h, w = context.shape
-    side = max(1, round(cfg.window_m / res))
-    to_goal = goal_xy - drone_xy
-    dist = float(np.hypot(*to_goal))
-    unit = to_goal / dist if dist > 1e-9 else np.zeros(2)
-    offsets_cells = [side * (0.5 - cfg.behind_fraction)]
-    if cfg.n_windows == 2:
-        offsets_cells.append(offsets_cells[0] + 0.75 * side)
-    drone_c = (drone_xy - np.asarray(context.origin_xy)) / res  # (x, y) in cells
-    regions: list[Region] = []
-    for off in offsets_cells:
-        cx, cy = drone_c + unit * min(off, dist / res)
-        rows = _axis_window(cy, h, side)
-        cols = _axis_window(cx, w, side)
-        if (rows, cols) not in regions:
-            regions.append((rows, cols))
-    return regions
-
-
-def _axis_window(centre_cells: float, size: int, side: int) -> slice:
-    if size <= side:
-        return slice(0, size)
-    start = int(np.clip(round(centre_cells - side / 2), 0, size - side))
-    return slice(start, start + side)
+    """The windows to predict on ``context`` (:func:`cgsim.predict.windows.windows_towards`)."""
+    return windows_towards(
+        context.shape,
+        context.resolution_m,
+        context.origin_xy,
+        drone_xy,
+        goal_xy,
+        cfg.window_m,
+        cfg.behind_fraction,
+        cfg.n_windows,
+    )
 
 
 def checkpoint_path(path: str | Path) -> Path:

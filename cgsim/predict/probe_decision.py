@@ -47,6 +47,7 @@ from cgsim.mapping.context import ContextMap
 from cgsim.predict.approach import ApproachConfig, fly_approach
 from cgsim.predict.base import MapPredictor, ReferencePredictor, Region
 from cgsim.predict.sources import generated_map
+from cgsim.predict.windows import windows_towards
 from cgsim.tables import Checked, setting
 from cgsim.world.families import DEAD_END_FAMILY, FAMILY_SEEDS, FamilyTask
 from cgsim.world.gen.dead_end_family import DeadEndFamilyWorld, dead_end_family_world
@@ -163,30 +164,17 @@ def probe_point_context(
 def prediction_windows(
     shape: tuple[int, int], here_xy: np.ndarray, goal_xy: np.ndarray, cfg: DecisionProbeConfig
 ) -> list[Region]:
-    """The windows the cg provider predicts at ``here_xy`` (its ``prediction_windows``; map
-    origin 0, 0): one with the drone ``behind_fraction`` from its back edge along the way to the
-    goal and, with ``n_windows = 2``, the next one 3/4 of a window further on."""
-    side = max(1, round(cfg.window_m / cfg.cell_m))
-    to_goal = np.asarray(goal_xy, float) - here_xy
-    dist = float(np.hypot(*to_goal))
-    unit = to_goal / dist if dist > 1e-9 else np.zeros(2)
-    offsets = [side * (0.5 - cfg.behind_fraction)]
-    if cfg.n_windows == 2:
-        offsets.append(offsets[0] + 0.75 * side)
-    regions: list[Region] = []
-    for off in offsets:
-        cx, cy = here_xy / cfg.cell_m + unit * min(off, dist / cfg.cell_m)
-        region = (_axis(cy, shape[0], side), _axis(cx, shape[1], side))
-        if region not in regions:
-            regions.append(region)
-    return regions
-
-
-def _axis(centre: float, size: int, side: int) -> slice:
-    if size <= side:
-        return slice(0, size)
-    start = int(np.clip(round(centre - side / 2), 0, size - side))
-    return slice(start, start + side)
+    """The windows the cg provider predicts at ``here_xy`` (map origin 0, 0)."""
+    return windows_towards(
+        shape,
+        cfg.cell_m,
+        (0.0, 0.0),
+        here_xy,
+        goal_xy,
+        cfg.window_m,
+        cfg.behind_fraction,
+        cfg.n_windows,
+    )
 
 
 def plan_outcome(

@@ -51,3 +51,41 @@ def blend(
         acc[..., y : y + tile, x : x + tile] += tl * wt
         wsum[y : y + tile, x : x + tile] += wt
     return (acc / np.maximum(wsum, 1e-12))[..., :h, :w]
+
+
+def windows_towards(
+    shape: tuple[int, int],
+    resolution_m: float,
+    origin_xy: tuple[float, float] | np.ndarray,
+    here_xy: np.ndarray,
+    goal_xy: np.ndarray,
+    window_m: float,
+    behind_fraction: float,
+    n_windows: int,
+) -> list[tuple[slice, slice]]:
+    """The (rows, cols) windows a flight at ``here_xy`` predicts: one of ``window_m`` with the
+    drone ``behind_fraction`` from its back edge along the way to the goal, and (``n_windows =
+    2``) the next one a sliding-window stride (3/4 of a window) further on. Windows are kept
+    inside the map (a map axis shorter than a window is covered whole)."""
+    side = max(1, round(window_m / resolution_m))
+    to_goal = np.asarray(goal_xy, float) - here_xy
+    dist = float(np.hypot(*to_goal))
+    unit = to_goal / dist if dist > 1e-9 else np.zeros(2)
+    offsets_cells = [side * (0.5 - behind_fraction)]
+    if n_windows == 2:
+        offsets_cells.append(offsets_cells[0] + 0.75 * side)
+    here_cells = (here_xy - np.asarray(origin_xy, float)) / resolution_m  # (x, y) in cells
+    regions: list[tuple[slice, slice]] = []
+    for off in offsets_cells:
+        cx, cy = here_cells + unit * min(off, dist / resolution_m)
+        region = (_axis_window(cy, shape[0], side), _axis_window(cx, shape[1], side))
+        if region not in regions:
+            regions.append(region)
+    return regions
+
+
+def _axis_window(centre_cells: float, size: int, side: int) -> slice:
+    if size <= side:
+        return slice(0, size)
+    start = int(np.clip(round(centre_cells - side / 2), 0, size - side))
+    return slice(start, start + side)
