@@ -212,8 +212,8 @@ def probe_decision_world(
     cfg = cfg or DecisionProbeConfig()
     occupied = generated_map(DEAD_END_FAMILY, seed, cfg.cell_m).occupied
     facts = dead_end_family_world(seed, resolution_m=cfg.cell_m)
-    if isinstance(predictor, ReferencePredictor):
-        predictor.reset(OccupancyMap(occupied, cfg.cell_m))
+    if isinstance(predictor, ReferencePredictor):  # named as the world builder names it
+        predictor.reset(OccupancyMap(occupied, cfg.cell_m, name=f"{DEAD_END_FAMILY}(seed={seed})"))
     goal = np.asarray(facts.goal_xy, float)
     by_distance: dict[str, Any] = {}
     for d in cfg.distances_m:

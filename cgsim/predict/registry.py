@@ -3,7 +3,8 @@
 Two kinds: the predictors that compete (``predictor_names``: baselines and the learned model,
 the ones ``cgsim predictor eval`` compares) and references that read the true map
 (``reference_names``: ``truth``, a ceiling for flights, and ``completion``, which draws a true
-structure whole once a few of its cells are sensed; never results). A predictor of one's own is
+structure whole once a few of its cells are sensed, and ``twin``, the posterior over a family
+world and its open/closed twin; never results). A predictor of one's own is
 named by its factory, ``make_predictor("package.module:factory", **options)`` (docs/predictors.md):
 the factory is imported, called with the options and must return a :class:`MapPredictor`.
 """
@@ -18,6 +19,7 @@ from cgsim.predict.base import MapPredictor
 from cgsim.predict.baselines import BaseRatePrior, NearestInpaint, UnknownAsFree
 from cgsim.predict.completion import CompletionPredictor
 from cgsim.predict.truth import TruthPredictor
+from cgsim.predict.twin import TwinPredictor
 from cgsim.registry import Registry
 
 PredictorFactory = Callable[..., MapPredictor]
@@ -38,8 +40,9 @@ PREDICTORS.register("nearest", NearestInpaint)
 PREDICTORS.register("diffusion", _diffusion)
 PREDICTORS.register("truth", TruthPredictor)
 PREDICTORS.register("completion", CompletionPredictor)
+PREDICTORS.register("twin", TwinPredictor)
 
-REFERENCES = frozenset({"truth", "completion"})
+REFERENCES = frozenset({"truth", "completion", "twin"})
 """Predictors that read the true map (``cgsim.predict.base.ReferencePredictor``): never a result."""
 
 

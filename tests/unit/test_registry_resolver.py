@@ -71,7 +71,7 @@ def test_the_cg_provider_is_registered_by_name() -> None:
 
 def test_predictors_and_generators_share_the_style() -> None:
     assert predictor_names() == ["unknown_as_free", "base_rate", "nearest", "diffusion"]
-    assert reference_names() == ["truth", "completion"]
+    assert reference_names() == ["truth", "completion", "twin"]
     with pytest.raises(ConfigError, match=r"unknown predictor 'oracle'; known: \["):
         PREDICTORS.get("oracle")
     assert tuple(GENERATORS.names()) == GENERATOR_KINDS and "dead_end_family" in GENERATOR_KINDS
