@@ -14,7 +14,8 @@
    worker; the worker's CPU time is the part in the worker only). Target: >= 1.8x on two free
    cores. On a shared machine the wall ratio is bounded by the cores the other work leaves; the
    workers' own CPU time per env step (Linux: from /proc) says what the vector env costs apart
-   from that.
+   from that. Last, the target's measurement: one env and cgsim's vector env run in turn,
+   repeat by repeat, and the median of the per-repeat ratios (``vector_cgsim_interleaved``).
 """
 
 from __future__ import annotations
@@ -192,6 +193,43 @@ def _vector(repeats: int, n_envs: int = 2, own: bool = False) -> dict:
     return out
 
 
+def _interleaved_speedup(repeats: int, n_envs: int = 2) -> dict:
+    """cgsim's vector env against one env, run by run in turn (one env, then the vector env, in
+    each repeat), so that a shared machine's drift hits both alike: the median of the per-repeat
+    ratios of env steps per second of wall time."""
+    one = _TimedEnv(WORLD)
+    envs: Any = gym.make_vec(
+        ENV_ID, num_envs=n_envs, vectorization_mode="vector_entry_point", worlds=WORLD
+    )
+    try:
+        n = STEPS // n_envs
+        single = _actions(STEPS, 2, 0)
+        batched = _actions(n, 2 * n_envs, 1).reshape(n, n_envs, 2)
+        envs.reset(seed=list(range(n_envs)))
+        for a in batched[:20]:  # warm-up: imports, first scenes, pipes
+            envs.step(a)
+        ratios, one_rates, vector_rates = [], [], []
+        for r in range(repeats):
+            one_rate = STEPS / _runs(one, single, 1)["wall"]
+            envs.reset(seed=[r * n_envs + i for i in range(n_envs)])
+            w0 = time.perf_counter()
+            for a in batched:
+                envs.step(a)
+            vector_rate = n * n_envs / (time.perf_counter() - w0)
+            one_rates.append(one_rate)
+            vector_rates.append(vector_rate)
+            ratios.append(vector_rate / one_rate)
+    finally:
+        envs.close()
+        one.close()
+    return {
+        "one_env_steps_per_s_wall": [round(v) for v in one_rates],
+        "vector_env_steps_per_s_wall": [round(v) for v in vector_rates],
+        "speedups": [round(v, 2) for v in ratios],
+        "median_speedup": round(statistics.median(ratios), 2),
+    }
+
+
 def run(repeats: int = 5) -> dict:
     """JSON-ready medians over ``repeats`` runs (see module docstring)."""
     out: dict = {
@@ -210,4 +248,5 @@ def run(repeats: int = 5) -> dict:
     out["vector_speedup_wall"] = round(vec["env_steps_per_s_wall"] / one_wall, 2)
     out["vector_cgsim"] = own = _vector(repeats, own=True)
     out["vector_cgsim_speedup_wall"] = round(own["env_steps_per_s_wall"] / one_wall, 2)
+    out["vector_cgsim_interleaved"] = _interleaved_speedup(repeats)
     return out

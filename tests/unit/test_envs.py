@@ -331,6 +331,27 @@ def test_cgsims_vector_env_flies_what_gymnasiums_sync_vector_env_flies():
         reference.close()
 
 
+@pytest.mark.slow  # two worker processes
+def test_cgsims_vector_env_hands_out_fresh_batches_from_its_shared_buffers():
+    """Three envs (two workers writing their observations to shared memory): each step's batch
+    is the caller's own, never a view the next step overwrites."""
+    envs = gym.make_vec(
+        cgsim.envs.ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", worlds=corridor()
+    )
+    try:
+        first, _ = envs.reset(seed=[0, 1, 2])
+        kept = {key: value.copy() for key, value in first.items()}
+        second, *_ = envs.step(np.ones((3, 2), np.float32))
+        assert second in envs.observation_space
+        for key in kept:
+            np.testing.assert_array_equal(first[key], kept[key], err_msg=key)
+        assert not np.array_equal(first["position"], second["position"])  # they flew
+        # both workers' drones flew the same action (their seeds' motor noise apart)
+        np.testing.assert_allclose(second["position"][1], second["position"][2], atol=1e-3)
+    finally:
+        envs.close()
+
+
 def test_cgsims_vector_env_says_which_envs_worker_failed():
     envs = gym.make_vec(
         cgsim.envs.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", worlds=corridor()
