@@ -112,9 +112,15 @@ def test_the_shipped_presets_resolve_as_before_and_the_new_ones_as_stated() -> N
 def test_the_family_study_flies_test_seeds_with_each_worlds_own_task() -> None:
     study = load_sweep_config("dead_ends_family")
     assert len(study.worlds) >= 40 and len(study.seeds) >= 3
-    assert {"cn", "cg", "cg_consensus", "cg_family_consensus", "cg_sample", "oracle"} <= set(
-        study.planners
-    )
+    assert {
+        "cn",
+        "cg",
+        "cg_consensus",
+        "cg_family_consensus",
+        "cg_sample",
+        "cg_twin",
+        "oracle",
+    } <= set(study.planners)
     for spec in study.worlds:
         assert spec.map.generator == DEAD_END_FAMILY and spec.map.seed in TEST_SEEDS
         own = family_world_spec(spec.map.seed)
