@@ -94,7 +94,7 @@ def _worker(conn: Connection, env_kwargs: dict[str, Any], buffer: Any) -> None:
         stepper = _Stepper(env_kwargs)
         env = stepper.env
         shared = _SharedObs(env.observation_space, buffer)
-        action_shape = env.action_space.shape
+        action_shape = env.action_space.shape or ()
         conn.send(("ok", None))
     except Exception as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -113,7 +113,9 @@ def _worker(conn: Connection, env_kwargs: dict[str, Any], buffer: Any) -> None:
             message = conn.recv_bytes()
             try:
                 if message[:1] == _STEP:
-                    action = np.frombuffer(message, np.float32, offset=1).reshape(action_shape)
+                    action = np.frombuffer(message, np.float32, offset=1)
+                    if action.size == int(np.prod(action_shape)):  # else the env names it
+                        action = action.reshape(action_shape)
                     answer: Any = reply(stepper.step(action))
                 else:
                     command, data = pickle.loads(message)
@@ -196,11 +198,15 @@ class NavigateVectorEnv(gym.vector.VectorEnv):
         return self._batch([o for o, _ in results]), infos
 
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
-        actions = np.asarray(actions)
-        if actions.dtype != np.float32:  # the workers read float32 bytes; NaN stays NaN
-            actions = actions.astype(np.float32)
-        if actions.shape[1:] != self.single_action_space.shape:  # the env names the mistake
-            actions = actions.reshape(self.num_envs, -1)
+        try:
+            actions = np.asarray(actions, dtype=np.float32)  # the workers read float32 bytes
+        except (TypeError, ValueError):
+            raise ConfigError(f"step: actions must be numbers, got {actions!r}") from None
+        if actions.ndim == 0 or actions.shape[0] != self.num_envs:
+            raise ConfigError(
+                f"step: actions must hold one action per env ({self.num_envs}), got shape "
+                f"{actions.shape}"
+            )
         for i, conn in enumerate(self._conns, start=1):
             conn.send_bytes(_STEP + actions[i].tobytes())
         try:

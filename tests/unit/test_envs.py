@@ -362,6 +362,14 @@ def test_cgsims_vector_env_says_which_envs_worker_failed():
             envs.step(np.array([[0.0, 0.0], [np.nan, 0.0]], np.float32))
         with pytest.raises(CgsimError, match="finite"):  # env 0's own mistake, the pipes in step
             envs.step(np.array([[np.nan, 0.0], [0.0, 0.0]], np.float32))
+        with pytest.raises(CgsimError, match=r"one action per env \(2\), got shape \(3, 2\)"):
+            envs.step(np.zeros((3, 2)))
+        with pytest.raises(CgsimError, match="env 1: .*2 finite numbers"):  # 3 numbers each
+            envs.step(np.zeros((2, 3)))
+        with pytest.raises(CgsimError, match="actions must be numbers"):
+            envs.step([[0.0, 0.0], [0.0, "a"]])
+        obs, *_ = envs.step(np.zeros((2, 2)))  # the envs still fly
+        assert obs["position"].shape == (2, 3)
     finally:
         envs.close()
 
