@@ -28,8 +28,10 @@ from gymnasium.vector.utils import batch_space
 from cgsim.errors import CgsimError, ConfigError
 
 SPIN_S = 0.002
-"""A worker polls for its next command this long before it blocks: steps come back to back, and
-a blocked process woken by the pipe costs more than the poll (measured on shared 2-vCPU hosts)."""
+"""A worker polls for its next command this long before it blocks, and the main process for a
+worker's reply: steps come back to back, and a blocked process woken by the pipe costs more than
+the poll (measured on shared 2-vCPU hosts; the main process's poll gave 1.06x the vector env's
+steps per second, paired over 14 runs in turn)."""
 
 
 class _Stepper:
@@ -249,6 +251,9 @@ class NavigateVectorEnv(gym.vector.VectorEnv):
         replies: list[Any] = []
         errors: list[str] = []
         for i, conn in enumerate(self._conns, start=1):
+            deadline = time.perf_counter() + SPIN_S
+            while not conn.poll(0) and time.perf_counter() < deadline:
+                pass
             try:
                 status, payload = conn.recv()
             except EOFError:
