@@ -115,18 +115,22 @@ def limit_accel(
 
     Each action is moved towards its sample value from the previous (filtered) action, starting at
     the current velocity, so every rollout is flyable from the current state; a convex
-    combination of such sequences (the weighted mean) respects the same limit.
+    combination of such sequences (the weighted mean) respects the same limit. Computed and
+    returned in float64.
     """
-    out = np.empty_like(actions)
-    prev = np.broadcast_to(np.asarray(start_vel_xy, float), actions[..., 0, :].shape).copy()
+    # each (x, y) pair viewed as one complex number: a third of the array operations per step,
+    # the same arithmetic (hypot for the norm; a complex times a real multiplies each part)
+    z = np.ascontiguousarray(actions, dtype=np.float64).view(np.complex128)[..., 0]
+    out = np.empty_like(z)
+    start = np.broadcast_to(np.asarray(start_vel_xy, np.float64), z.shape[:-1] + (2,))
+    prev = np.ascontiguousarray(start).view(np.complex128)[..., 0].copy()
     dv_max = accel_max_m_s2 * dt_s
-    for k in range(actions.shape[-2]):
-        dv = actions[..., k, :] - prev
-        norm = np.hypot(dv[..., 0], dv[..., 1])
-        scale = np.minimum(1.0, dv_max / np.maximum(norm, 1e-12))
-        prev += dv * scale[..., None]
-        out[..., k, :] = prev
-    return out
+    for k in range(z.shape[-1]):
+        dv = z[..., k] - prev
+        scale = np.minimum(1.0, dv_max / np.maximum(np.hypot(dv.real, dv.imag), 1e-12))
+        prev += dv * scale
+        out[..., k] = prev
+    return out.view(np.float64).reshape(z.shape + (2,))
 
 
 def rollout(start_xy: np.ndarray, actions: np.ndarray, dt_s: float) -> np.ndarray:
