@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from support.predictor_configs import write_tiny_config
 
 from cgsim.cli import main
 from cgsim.errors import CheckpointError
@@ -22,49 +23,13 @@ from cgsim.predict.config import PredictorConfig, load_config
 from cgsim.predict.diffusion import DiffusionPredictor
 from cgsim.predict.train import train
 
-SPLIT = """
-[real]
-train = []
-val = []
-
-[generated]
-kinds = ["dead_end", "rooms"]
-train_seeds = [0, 2]
-val_seeds = [10000, 10001]
-"""
-
-CONFIG = """
-[model]
-tile = 32
-base_channels = 8
-time_dim = 16
-
-[sampler]
-steps = 2
-stride = 24
-
-[data]
-split_file = "{split}"
-cache_dir = "{root}/cache"
-tiles_per_generated_map = 3
-
-[train]
-steps = {steps}
-batch = 4
-ckpt_every = {ckpt_every}
-threads = 1
-out_dir = "{root}/out"
-run_dir = "{root}/run"
-"""
-
 
 def write_config(root: Path, steps: int, ckpt_every: int) -> Path:
-    root.mkdir(parents=True, exist_ok=True)
-    split = root / "split.toml"
-    split.write_text(SPLIT)
-    path = root / "train.toml"
-    path.write_text(CONFIG.format(split=split, root=root, steps=steps, ckpt_every=ckpt_every))
-    return path
+    train = (
+        f"steps = {steps}\nbatch = 4\nckpt_every = {ckpt_every}\nthreads = 1\n"
+        f'out_dir = "{root}/out"\nrun_dir = "{root}/run"'
+    )
+    return write_tiny_config(root, train)
 
 
 def tiny_config(root: Path, steps: int, ckpt_every: int) -> PredictorConfig:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from support.predictor_configs import write_tiny_config
 
 from cgsim.errors import CheckpointError, ConfigError
 from cgsim.mapping.context import FREE, OCCUPIED, UNKNOWN, ContextMap
@@ -126,43 +127,9 @@ def test_cg_fast_is_cg_with_one_sampler_step():
 
 
 # --- distillation -----------------------------------------------------------------------------
-SPLIT = """
-[real]
-train = []
-val = []
-
-[generated]
-kinds = ["dead_end", "rooms"]
-train_seeds = [0, 2]
-val_seeds = [10000, 10001]
-"""
-
-DATA = """
-[model]
-tile = 32
-base_channels = 8
-time_dim = 16
-
-[sampler]
-steps = 2
-stride = 24
-
-[data]
-split_file = "{split}"
-cache_dir = "{root}/cache"
-tiles_per_generated_map = 3
-
-[train]
-reveal_prob = 0.5
-"""
-
-
 def tiny_teacher(root: Path) -> tuple[Path, Path]:
     """(teacher checkpoint, data config) of a tiny random network on tiny generated data."""
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "split.toml").write_text(SPLIT)
-    data = root / "data.toml"
-    data.write_text(DATA.format(split=root / "split.toml", root=root))
+    data = write_tiny_config(root, "reveal_prob = 0.5", name="data.toml")
     cfg: PredictorConfig = load_config(data)
     torch.manual_seed(0)
     teacher = root / "teacher.pt"
