@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from support.rows import flown_row
 
 from cgsim.cli import main
 from cgsim.errors import ConfigError
@@ -32,44 +33,6 @@ from cgsim.experiments.report import write_report
 ROOT = Path(__file__).resolve().parents[2]
 CHECK_STUDY = ROOT / "docs" / "examples" / "check" / "study.toml"
 CHECK_BASELINE = ROOT / "docs" / "examples" / "check" / "baseline.jsonl"
-
-
-def flown_row(planner: str, seed: int, world: str = "small_dead_end") -> dict[str, Any]:
-    """A results row as ``cgsim.experiments.worker.run_episode_row`` writes it."""
-    return {
-        "version": 1,
-        "key": f"{world}|{planner}|seed={seed}|ic=0|0123abcd",
-        "config": {
-            "study": "demo",
-            "world": world,
-            "world_spec": {"name": world, "family": "dead_end", "time_limit_s": 30.0},
-            "planner": planner,
-            "seed": seed,
-            "initial_context_fraction": 0.0,
-            "sensor": "planar_360",
-            "family": "dead_end",
-        },
-        "status": "ok",
-        "outcome": "goal",
-        "summary": {
-            "world": world,
-            "planner": planner,
-            "seed": seed,
-            "success": True,
-            "outcome": "goal",
-            "path_length_m": 10.0 + seed,
-            "flight_time_s": 11.0 + seed,
-            "shortest_path_m": 9.0,
-            "spl": 0.9,
-            "m_acc_unobserved": 0.98,
-            "m_acc_map": 0.99,
-        },
-        "series": {"t_s": [0.0, 1.0], "dist_to_goal_m": [9.0, 8.0], "n_eff": [0.0, 0.5]},
-        "flown_path_xy": [[2.0, 6.0], [10.0, 6.0]],
-        "log": None,
-        "error": None,
-        "wall_time_s": 1.0,
-    }
 
 
 def good_rows() -> list[dict[str, Any]]:

@@ -11,6 +11,7 @@ import shlex
 from pathlib import Path
 
 import pytest
+from support.rows import flown_row
 
 from cgsim.cli import main
 from cgsim.errors import CgsimError
@@ -24,55 +25,7 @@ WILSON_3_OF_3 = (0.4385, 1.0)
 
 
 def _row(planner: str, seed: int, path_m: float, time_s: float, spl: float) -> dict:
-    """A results row as ``cgsim.experiments.worker.run_episode_row`` writes it."""
-    world = "small_dead_end"
-    key = f"{world}|{planner}|seed={seed}|ic=0|0123abcd"
-    return {
-        "version": 1,
-        "key": key,
-        "config": {
-            "study": "demo",
-            "world": world,
-            "world_spec": {"name": world, "family": "dead_end"},
-            "planner": planner,
-            "seed": seed,
-            "initial_context_fraction": 0.0,
-            "sensor": "planar_360",
-            "family": "dead_end",
-        },
-        "status": "ok",
-        "outcome": "goal",
-        "summary": {
-            "world": world,
-            "planner": planner,
-            "seed": seed,
-            "success": True,
-            "outcome": "goal",
-            "path_length_m": path_m,
-            "flight_time_s": time_s,
-            "explored_area_m2": 100.0,
-            "min_clearance_m": 0.4,
-            "final_dist_to_goal_m": 0.2,
-            "shortest_path_m": 9.0,
-            "shortest_path_reason": None,
-            "spl": spl,
-            "n_replans": 100,
-            "n_guidance_warnings": 0,
-            "ess_median": 18.0,
-            "m_acc_unobserved": 0.98,
-            "m_acc_map": 0.99,
-            "wall_time_s": 1.0,
-            "real_time_factor": 10.0,
-        },
-        "series": {"t_s": [0.0, 1.0], "n_eff": [0.0, 0.5]},
-        "flown_path_xy": [[2.0, 6.0], [10.0, 6.0]],
-        "log": None,
-        "error": None,
-        "host": "test",
-        "pid": 1,
-        "wall_time_s": 1.0,
-        "finished_at": "2025-01-01T00:00:00",
-    }
+    return flown_row(planner, seed, path_m, time_s, spl)
 
 
 CN = [(10.0, 11.0, 0.9), (12.0, 13.0, 0.8), (14.0, 15.0, 0.7)]
