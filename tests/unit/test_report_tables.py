@@ -24,10 +24,6 @@ WILSON_3_OF_3 = (0.4385, 1.0)
 """Wilson 95 % interval of 3 successes in 3 (z = 1.96): [0.4385, 1]."""
 
 
-def _row(planner: str, seed: int, path_m: float, time_s: float, spl: float) -> dict:
-    return flown_row(planner, seed, path_m, time_s, spl)
-
-
 CN = [(10.0, 11.0, 0.9), (12.0, 13.0, 0.8), (14.0, 15.0, 0.7)]
 """(path m, flight time s, SPL) of seeds 0, 1, 2; cg flies each 1 m shorter with SPL + 0.05."""
 CG = [(path - 1.0, time_s, spl + 0.05) for path, time_s, spl in CN]
@@ -39,7 +35,7 @@ def results(tmp_path: Path) -> Path:
     with ResultsWriter(path) as writer:
         for planner, flights in (("cn", CN), ("cg", CG)):
             for seed, (path_m, time_s, spl) in enumerate(flights):
-                writer.append(_row(planner, seed, path_m, time_s, spl))
+                writer.append(flown_row(planner, seed, path_m, time_s, spl))
     return path
 
 
@@ -95,7 +91,7 @@ def test_the_page_says_the_command_that_regenerates_it(results: Path, tmp_path: 
 def test_one_section_per_results_file(results: Path, tmp_path: Path) -> None:
     other = tmp_path / "other.jsonl"
     with ResultsWriter(other) as writer:
-        writer.append(_row("oracle", 0, 9.0, 10.0, 1.0))
+        writer.append(flown_row("oracle", 0, 9.0, 10.0, 1.0))
     text = results_page([results, other])
     assert text.count("\n## demo\n") == 2 and "`other.jsonl`: 1 episodes" in text
     assert text.count("against cn, paired") == 1  # no cn in the second file: nothing to pair
@@ -124,7 +120,7 @@ def test_a_bad_file_is_one_line_naming_it(tmp_path, capsys, content, words) -> N
 
 def test_a_bad_row_names_file_row_and_field(tmp_path: Path) -> None:
     bad = tmp_path / "bad.jsonl"
-    row = _row("cn", 0, 10.0, 11.0, 0.9)
+    row = flown_row("cn", 0, 10.0, 11.0, 0.9)
     row["summary"]["flight_time_s"] = "long"
     with ResultsWriter(bad) as writer:
         writer.append(row)
