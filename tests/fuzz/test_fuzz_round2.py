@@ -26,6 +26,7 @@ import pytest
 from fuzz_support import damaged, fuzz_settings, mutated
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from support.worlds import tiny_study
 
 import cgsim
 from cgsim.arguments import most_workers
@@ -40,22 +41,6 @@ pytestmark = [pytest.mark.fuzz, pytest.mark.timeout(300)]
 ROOT = Path(__file__).resolve().parents[2]
 CHECK_STUDY = str(ROOT / "docs" / "examples" / "check" / "study.toml")
 CHECK_BASELINE = ROOT / "docs" / "examples" / "check" / "baseline.jsonl"
-TINY_STUDY = """
-name = "tiny"
-planners = ["oracle"]
-seeds = 1
-logs = false
-
-[[worlds]]
-name = "short"
-start = [3.0, 12.0]
-goal = [4.5, 12.0]
-[worlds.map]
-generator = "dead_end"
-seed = 0
-resolution_m = 0.2
-params = { size_m = 24.0, u_width_m = 6.0, u_depth_m = 4.5 }
-"""
 KINDS = (
     "folder",
     "fifo",
@@ -93,7 +78,7 @@ def no_physics() -> Iterator[None]:
 @pytest.fixture(scope="module")
 def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("fuzz_round2")
-    (folder / "tiny.toml").write_text(TINY_STUDY)
+    (folder / "tiny.toml").write_text(tiny_study())
     free = np.zeros((20, 20), dtype=bool)
     free[0, :] = True
     save_map(OccupancyMap(free, 0.2, name="free"), folder / "free.png")

@@ -73,3 +73,24 @@ def study_of_files(
         f'name = "{name}"\nplanners = {json.dumps(planners)}\nseeds = {seeds}\n{entries}'
     )
     return path
+
+
+def tiny_study(seeds: int = 1, logs: bool = False) -> str:
+    """Study TOML "tiny": oracle over 1.5 m in front of a generated dead end (a flight of
+    about a second), for tests of what a sweep does around its flights."""
+    return f"""
+name = "tiny"
+planners = ["oracle"]
+seeds = {seeds}
+logs = {str(logs).lower()}
+
+[[worlds]]
+name = "short"
+start = [3.0, 12.0]
+goal = [4.5, 12.0]
+[worlds.map]
+generator = "dead_end"
+seed = 0
+resolution_m = 0.2
+params = {{ size_m = 24.0, u_width_m = 6.0, u_depth_m = 4.5 }}
+"""

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+from support.worlds import tiny_study as tiny_study_toml
 
 import cgsim
 from cgsim import arguments
@@ -42,22 +43,6 @@ ROOT = Path(__file__).resolve().parents[2]
 CHECK_STUDY = ROOT / "docs" / "examples" / "check" / "study.toml"
 CHECK_BASELINE = ROOT / "docs" / "examples" / "check" / "baseline.jsonl"
 ROUTE = "4,16.3;12,16.3;18,16;21,12"  # README's scripted flight round the dead end
-TINY_STUDY = """
-name = "tiny"
-planners = ["oracle"]
-seeds = 2
-logs = {logs}
-
-[[worlds]]
-name = "short"
-start = [3.0, 12.0]
-goal = [4.5, 12.0]
-[worlds.map]
-generator = "dead_end"
-seed = 0
-resolution_m = 0.2
-params = {{ size_m = 24.0, u_width_m = 6.0, u_depth_m = 4.5 }}
-"""
 HOLDER = textwrap.dedent(
     """
     import sys
@@ -73,7 +58,7 @@ HOLDER = textwrap.dedent(
 
 def tiny_study(tmp_path: Path, logs: bool = False) -> Path:
     path = tmp_path / "tiny.toml"
-    path.write_text(TINY_STUDY.format(logs=str(logs).lower()))
+    path.write_text(tiny_study_toml(seeds=2, logs=logs))
     return path
 
 
