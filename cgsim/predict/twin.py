@@ -79,6 +79,7 @@ class TwinPredictor:
         self.closed_fraction = float(prior)
         self.cell_error = float(cell_error)
         self._maps: np.ndarray | None = None  # (2, H, W) bool: the true map, its twin
+        self._differ = np.zeros(0, np.intp)  # flat indices of the cells where they differ
         self._prior_true = 0.5
         self.facts: DeadEndFamilyWorld | None = None
         if truth is not None:
@@ -106,16 +107,16 @@ class TwinPredictor:
         toggled = rasterise(twin_walls(facts), mouth, facts.angle_rad, shape, truth.resolution_m)
         twin = (truth.occupied & ~own) | toggled
         self._maps = np.stack([truth.occupied, twin])
+        self._differ = np.flatnonzero(truth.occupied != twin)
         self._prior_true = self.closed_fraction if facts.closed else 1.0 - self.closed_fraction
         self.facts = facts
 
     def posterior_true(self, context: ContextMap) -> float:
         """P(the true map | the context's observed cells where the twins differ)."""
         true_map = require_truth("twin", None if self._maps is None else self._maps[0], context)
-        twin = self._maps[1]  # type: ignore[index]
-        differ = (true_map != twin) & context.known
-        wrong_true = int(np.count_nonzero(context.occupied[differ] != true_map[differ]))
-        wrong_twin = int(np.count_nonzero(differ)) - wrong_true
+        seen = self._differ[context.known.ravel()[self._differ]]  # observed where they differ
+        wrong_true = int(np.count_nonzero(context.occupied.ravel()[seen] != true_map.ravel()[seen]))
+        wrong_twin = len(seen) - wrong_true
         log_odds = math.log(self._prior_true / (1.0 - self._prior_true))
         log_odds += (wrong_twin - wrong_true) * math.log((1.0 - self.cell_error) / self.cell_error)
         return 1.0 / (1.0 + math.exp(-max(-700.0, min(700.0, log_odds))))
